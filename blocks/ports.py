@@ -1,0 +1,255 @@
+"""The one declaration of a block's inputs, outputs and parameters.
+
+A block declares a :class:`BlockSpec` once. From it:
+
+* ``fmus/_expose.py`` registers the FMI variables (vectors as structured names
+  ``r_TC_H[1]`` ... ``r_TC_H[3]``, the unit written into the description),
+* ``docs`` tables are generated (:meth:`BlockSpec.markdown_table`),
+* the master checks connections by name, causality and size.
+
+Values cross a block boundary as plain Python: a ``real`` port of size 1 is a
+``float``, of size n an ``(n,)`` float ndarray; ``integer`` is ``int``,
+``boolean`` is ``bool``, ``string`` is ``str``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Mapping
+
+import numpy as np
+
+from blocks.errors import ParameterError, PortError
+
+KINDS = ("real", "integer", "boolean", "string")
+
+
+class _Declared:
+    """Behaviour shared by :class:`Port` and :class:`Param`."""
+
+    name: str
+    size: int
+    kind: str
+    default: Any
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"port {self.name}: kind {self.kind!r} not in {KINDS}")
+        if self.size < 1:
+            raise ValueError(f"port {self.name}: size {self.size} < 1")
+        if self.kind != "real" and self.size != 1:
+            raise ValueError(f"port {self.name}: only real ports may be vectors")
+
+    @property
+    def fmi_names(self) -> list[str]:
+        """FMI scalar variable names (structured ``name[i]`` for vectors)."""
+        if self.size == 1:
+            return [self.name]
+        return [f"{self.name}[{i + 1}]" for i in range(self.size)]
+
+    def default_value(self) -> Any:
+        """The default as a block value (a scalar default fills a vector)."""
+        default = self.default
+        if self.kind == "real" and self.size > 1 and np.ndim(default) == 0:
+            default = np.full(self.size, float(default))
+        return coerce(self, default, check_finite=False)
+
+
+@dataclass(frozen=True)
+class Port(_Declared):
+    """One input or output of a block.
+
+    Parameters
+    ----------
+    name : str
+        Symbol with subscripts and frame in the paper's order, e.g. ``r_CT_C``.
+    unit : str
+        SI unit, ``"1"`` for dimensionless.
+    size : int
+        Number of scalar elements (1 for a scalar).
+    description : str
+        One line: what the value is, in which frame.
+    default : float, sequence or str
+        Start value (inputs: the value held until something is connected).
+    kind : str
+        One of ``real``, ``integer``, ``boolean``, ``string``.
+    """
+
+    name: str
+    unit: str
+    size: int = 1
+    description: str = ""
+    default: Any = 0.0
+    kind: str = "real"
+
+
+@dataclass(frozen=True)
+class Param(_Declared):
+    """A block parameter. Note the order: the default comes before the description.
+
+    Parameters
+    ----------
+    name, unit, size, kind
+        As for :class:`Port`.
+    default : float, sequence, int, bool or str
+        Value used when the system file does not set one.
+    description : str
+        One line, citing the paper's equation where there is one.
+    lower, upper : float, optional
+        Inclusive bounds on every element; ``None`` for unbounded.
+    positive : bool
+        Shorthand for a strictly positive value (mass, gains, step sizes).
+    """
+
+    name: str
+    unit: str
+    size: int = 1
+    default: Any = 0.0
+    description: str = ""
+    kind: str = "real"
+    lower: float | None = None
+    upper: float | None = None
+    positive: bool = False
+
+
+def coerce(port: Port | Param, value: Any, check_finite: bool = True) -> Any:
+    """Convert ``value`` to the Python form of ``port`` and check it.
+
+    Raises
+    ------
+    PortError
+        Wrong size, not convertible, or (for reals) not finite.
+    """
+    if port.kind == "string":
+        if isinstance(value, bytes):
+            value = value.decode()
+        if not isinstance(value, str):
+            raise PortError(f"{port.name}: expected a string, got {type(value).__name__}")
+        return value
+    if port.kind == "boolean":
+        return bool(value)
+    if port.kind == "integer":
+        try:
+            return int(value)
+        except (TypeError, ValueError):
+            raise PortError(f"{port.name}: expected an integer, got {value!r}") from None
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise PortError(f"{port.name}: expected {port.size} real value(s), got {value!r}") from None
+    if arr.size != port.size:
+        raise PortError(f"{port.name}: expected {port.size} value(s), got {arr.size}")
+    if check_finite and not np.all(np.isfinite(arr)):
+        raise PortError(f"{port.name}: not finite: {arr.tolist()}")
+    return float(arr[0]) if port.size == 1 else arr.copy()
+
+
+@dataclass(frozen=True)
+class BlockSpec:
+    """Everything a block shows to the outside world."""
+
+    name: str
+    doc: str
+    inputs: tuple[Port, ...] = ()
+    outputs: tuple[Port, ...] = ()
+    params: tuple[Param, ...] = ()
+    _index: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        seen: set[str] = set()
+        for port in (*self.inputs, *self.outputs, *self.params):
+            if port.name in seen:
+                raise ValueError(f"block {self.name}: port name {port.name!r} declared twice")
+            seen.add(port.name)
+            self._index[port.name] = port
+
+    def port(self, name: str) -> Port:
+        """Look a port or parameter up by name."""
+        try:
+            return self._index[name]
+        except KeyError:
+            raise PortError(f"block {self.name} has no port or parameter {name!r}") from None
+
+    def resolve_params(self, values: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """Defaults overlaid with ``values``, every one checked.
+
+        All problems are gathered and raised together in one
+        :class:`ParameterError` (one line per problem).
+        """
+        values = dict(values or {})
+        problems = [f"unknown parameter {k!r}" for k in values if k not in {p.name for p in self.params}]
+        out: dict[str, Any] = {}
+        for p in self.params:
+            raw = values.get(p.name, p.default)
+            try:
+                v = coerce(p, raw)
+            except PortError as exc:
+                problems.append(str(exc))
+                continue
+            problems.extend(_bound_problems(p, v))
+            out[p.name] = v
+        if problems:
+            raise ParameterError(f"block {self.name}: " + "; ".join(problems))
+        return out
+
+    def check_inputs(self, u: Mapping[str, Any]) -> dict[str, Any]:
+        """Coerce and check a full input mapping (missing ports take defaults)."""
+        return {p.name: coerce(p, u[p.name]) if p.name in u else p.default_value() for p in self.inputs}
+
+    def markdown_table(self) -> str:
+        """The block's variable table for the docs."""
+        rows = ["| causality | name | kind | size | unit | default | description |",
+                "|---|---|---|---|---|---|---|"]
+        for causality, ports in (("input", self.inputs), ("output", self.outputs), ("parameter", self.params)):
+            for p in ports:
+                default = p.default if p.kind != "string" else repr(p.default)[:20]
+                rows.append(f"| {causality} | `{p.name}` | {p.kind} | {p.size} | {p.unit} | {default} | {p.description} |")
+        return "\n".join(rows)
+
+
+def _bound_problems(p: Param, v: Any) -> list[str]:
+    if p.kind not in ("real", "integer"):
+        return []
+    arr = np.atleast_1d(np.asarray(v, dtype=float))
+    out = []
+    if p.positive and np.any(arr <= 0):
+        out.append(f"{p.name} must be > 0, got {_fmt(v)}")
+    if p.lower is not None and np.any(arr < p.lower):
+        out.append(f"{p.name} must be >= {p.lower}, got {_fmt(v)}")
+    if p.upper is not None and np.any(arr > p.upper):
+        out.append(f"{p.name} must be <= {p.upper}, got {_fmt(v)}")
+    return out
+
+
+def _fmt(v: Any) -> str:
+    return str(np.round(v, 6).tolist()) if isinstance(v, np.ndarray) else repr(v)
+
+
+class Block:
+    """Base class of every block: a discrete-time system with held inputs.
+
+    Contract (the FMU wrapper and the master rely on it):
+
+    * ``__init__(params)`` validates parameters (``ParameterError``) and
+      builds whatever does not change during a run.
+    * ``initialize(t0, u)`` sets the state at ``t0`` and returns the outputs
+      at ``t0``.
+    * ``step(t, dt, u)`` advances from ``t`` to ``t + dt`` with the inputs
+      ``u`` held constant (zero-order hold) and returns the outputs at
+      ``t + dt``.
+
+    ``u`` and the returned mapping hold every port of the spec, in the Python
+    form described in the module docstring.
+    """
+
+    spec: ClassVar[BlockSpec]
+
+    def __init__(self, params: Mapping[str, Any] | None = None) -> None:
+        self.params = self.spec.resolve_params(params)
+
+    def initialize(self, t0: float, u: Mapping[str, Any]) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def step(self, t: float, dt: float, u: Mapping[str, Any]) -> dict[str, Any]:
+        raise NotImplementedError
+

@@ -1,0 +1,1 @@
+"""Thin pythonfmu wrappers, one per block, and the build of ``.fmu`` files."""

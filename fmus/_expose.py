@@ -1,0 +1,131 @@
+"""Map a block's :class:`~blocks.ports.BlockSpec` onto pythonfmu variables.
+
+Every rpo FMU is a subclass of :class:`BlockFmu` that only names its block
+class. This module does the rest once, for all of them:
+
+* each port element becomes one FMI scalar (vectors as ``name[1..n]`` with a
+  getter/setter bound to the element, since pythonfmu's default accessor
+  cannot address ``r_CT_C[1]``);
+* the unit is written at the head of the description (``"[m] ..."``), as
+  pythonfmu has no unit attribute;
+* every variable gets an explicit variability (FMPy rejects pythonfmu's
+  default for Integer/String/Boolean);
+* parameters are ``fixed``: the block is built from them when the FMU leaves
+  initialisation mode, so a bad parameter fails there with a message naming it.
+
+Bad input during a step (NaN, an unreadable image...) raises an
+:class:`~blocks.errors.RpoError` inside the block; it is logged through the
+FMI logger and reported as ``fmi2Discard`` so the master stops cleanly and
+quotes the message.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from blocks.errors import RpoError
+from blocks.ports import Block, Port
+
+_VARIABLE = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}
+
+
+class BlockFmu(Fmi2Slave):
+    """Base class: an FMI 2.0 co-simulation slave around one block."""
+
+    block_class: ClassVar[type[Block]]
+    author = "rpo-cosim"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        spec = self.block_class.spec
+        self.description = spec.doc
+        self._values: dict[str, Any] = {}
+        self._t0 = 0.0
+        self.block: Block | None = None
+        for port in spec.params:
+            self._register(port, Fmi2Causality.parameter, Fmi2Variability.fixed)
+        for port in spec.inputs:
+            self._register(port, Fmi2Causality.input, _signal_variability(port))
+        for port in spec.outputs:
+            self._register(port, Fmi2Causality.output, _signal_variability(port))
+
+    # -- variable registration ------------------------------------------
+    def _register(self, port: Port, causality: Fmi2Causality, variability: Fmi2Variability) -> None:
+        default = port.default_value()
+        elements = np.atleast_1d(default) if port.kind == "real" else [default]
+        for name, start in zip(port.fmi_names, elements):
+            self._values[name] = _scalar(port, start)
+            kwargs = dict(causality=causality, variability=variability,
+                          description=f"[{port.unit}] {port.description}",
+                          getter=self._getter(name), setter=self._setter(name))
+            if causality == Fmi2Causality.output:
+                # outputs start at the declared default ("exact"), so the model
+                # description needs no InitialUnknowns dependency list
+                kwargs["initial"] = Fmi2Initial.exact
+            kwargs["start"] = self._values[name]
+            self.register_variable(_VARIABLE[port.kind](name, **kwargs))
+
+    def _getter(self, name: str):
+        return lambda: self._values[name]
+
+    def _setter(self, name: str):
+        def set_value(value: Any) -> None:
+            self._values[name] = value
+        return set_value
+
+    # -- values between FMI scalars and block ports -----------------------
+    def _gather(self, ports: tuple[Port, ...]) -> dict[str, Any]:
+        out = {}
+        for port in ports:
+            vals = [self._values[n] for n in port.fmi_names]
+            out[port.name] = np.array(vals, dtype=float) if port.size > 1 else vals[0]
+        return out
+
+    def _scatter(self, values: dict[str, Any]) -> None:
+        for port in self.block_class.spec.outputs:
+            value = values[port.name]
+            elements = np.atleast_1d(value) if port.kind == "real" else [value]
+            for name, v in zip(port.fmi_names, elements):
+                self._values[name] = _scalar(port, v)
+
+    # -- FMI life cycle ---------------------------------------------------
+    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        self._t0 = float(start_time)
+
+    def exit_initialization_mode(self) -> None:
+        spec = self.block_class.spec
+        try:
+            self.block = self.block_class(self._gather(spec.params))
+            self._scatter(self.block.initialize(self._t0, self._checked_inputs()))
+        except RpoError as exc:
+            self.log(f"{self.instance_name}: {exc}", Fmi2Status.error)
+            raise
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            self._scatter(self.block.step(current_time, step_size, self._checked_inputs()))
+        except RpoError as exc:
+            self.log(f"{self.instance_name} at t={current_time:.6g} s: {exc}", Fmi2Status.error)
+            return False
+        return True
+
+    def _checked_inputs(self) -> dict[str, Any]:
+        return self.block_class.spec.check_inputs(self._gather(self.block_class.spec.inputs))
+
+
+def _signal_variability(port: Port) -> Fmi2Variability:
+    return Fmi2Variability.continuous if port.kind == "real" else Fmi2Variability.discrete
+
+
+def _scalar(port: Port, value: Any) -> Any:
+    if port.kind == "real":
+        return float(value)
+    if port.kind == "integer":
+        return int(value)
+    if port.kind == "boolean":
+        return bool(value)
+    return value.decode() if isinstance(value, bytes) else str(value)
