@@ -46,6 +46,7 @@ class BlockFmu(Fmi2Slave):
         self._values: dict[str, Any] = {}
         self._t0 = 0.0
         self.block: Block | None = None
+        self._init_error: str | None = None
         for port in spec.params:
             self._register(port, Fmi2Causality.parameter, Fmi2Variability.fixed)
         for port in spec.inputs:
@@ -102,10 +103,16 @@ class BlockFmu(Fmi2Slave):
             self.block = self.block_class(self._gather(spec.params))
             self._scatter(self.block.initialize(self._t0, self._checked_inputs()))
         except RpoError as exc:
-            self.log(f"{self.instance_name}: {exc}", Fmi2Status.error)
-            raise
+            # A Python exception here would surface as a bare "fatal" with no message
+            # (pythonfmu drops the log queue), so log it with error status and refuse
+            # every step: the master sees the message and stops cleanly.
+            self._init_error = f"{self.instance_name}: {exc}"
+            self.log(self._init_error, Fmi2Status.error)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._init_error is not None:
+            self.log(self._init_error, Fmi2Status.error)
+            return False
         try:
             self._scatter(self.block.step(current_time, step_size, self._checked_inputs()))
         except RpoError as exc:

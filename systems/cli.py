@@ -1,0 +1,189 @@
+"""The ``rpo`` command: build FMUs, run systems, show FMU/system information.
+
+argv is parsed only in :func:`main`; every rpo error ends as one line on
+stderr and exit status 2, with the results written so far left on disk.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from blocks.errors import RpoError
+
+REPO = Path(__file__).resolve().parent.parent
+SYSTEMS = Path(__file__).resolve().parent
+# the main job first: ``rpo run`` with no system runs the first one that exists
+DEFAULT_SYSTEMS = ("proximity.ssd", "motion_estimation.ssd", "free_drift.ssd")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "func"):
+        parser.print_help()
+        return 1
+    try:
+        return args.func(args) or 0
+    except RpoError as exc:
+        print(f"rpo: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("rpo: interrupted (results so far are on disk)", file=sys.stderr)
+        return 130
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="rpo", description="rpo-cosim: vision-based proximity operations co-simulation")
+    sub = parser.add_subparsers(metavar="COMMAND")
+
+    p = sub.add_parser("build", help="build the FMUs into build/fmus/")
+    p.add_argument("names", nargs="*", help="only FMUs whose script name contains one of these")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default build/fmus)")
+    p.set_defaults(func=_cmd_build)
+
+    p = sub.add_parser("run", help="run a system (.ssd or .ssp); default: the closed-loop manoeuvre")
+    p.add_argument("system", nargs="?", type=Path, help="system file (default: %s)" % " or ".join(DEFAULT_SYSTEMS))
+    p.add_argument("--stop-time", type=float, default=None, help="end time [s] (default: the system's)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default out/<system>)")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="COMP.VAR=VALUE",
+                   help="set a parameter; vectors as comma lists (dynamics.r_TC_H0=0,18,0)")
+    p.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("info", help="variables of an FMU, or components and connections of a system")
+    p.add_argument("path", type=Path)
+    p.set_defaults(func=_cmd_info)
+
+    try:
+        from renderer.cli_render import add_parser as add_render
+    except ImportError:
+        pass
+    else:
+        add_render(sub)
+    return parser
+
+
+# -- build ---------------------------------------------------------------------
+def _cmd_build(args) -> int:
+    from fmus.build import DEFAULT_OUT, build_all
+
+    out = args.out or DEFAULT_OUT
+    for path in build_all(out, args.names or None):
+        print(f"built {path}")
+    return 0
+
+
+def ensure_fmus_built(structure) -> None:
+    """Build the project's FMUs a system needs when missing or older than the code."""
+    from fmus.build import DEFAULT_OUT, build_all
+
+    stale = [c for c in structure.components if c.fmu.parent.resolve() == DEFAULT_OUT.resolve()
+             and (not c.fmu.is_file() or c.fmu.stat().st_mtime < _source_mtime())]
+    if stale:
+        print(f"rpo: building FMUs into {DEFAULT_OUT} ...", file=sys.stderr)
+        build_all(DEFAULT_OUT)
+
+
+def _source_mtime() -> float:
+    files = [f for pkg in ("blocks", "renderer", "fmus") for f in (REPO / pkg).rglob("*.py")]
+    return max((f.stat().st_mtime for f in files), default=0.0)
+
+
+# -- run -----------------------------------------------------------------------
+def _cmd_run(args) -> int:
+    from systems.master.run import simulate_system
+    from systems.reports import report_for
+    from systems.ssp import read_system
+
+    path = args.system or next((SYSTEMS / n for n in DEFAULT_SYSTEMS if (SYSTEMS / n).is_file()), None)
+    structure = read_system(path)
+    for item in args.sets:
+        _apply_set(structure, item)
+    ensure_fmus_built(structure)
+    out = args.out or (Path("out") / Path(path).stem)
+    print(f"rpo: running {path} -> {out}/", file=sys.stderr)
+    t0 = time.perf_counter()
+    result = simulate_system(structure, args.stop_time, output_interval=args.output_interval,
+                             algorithm=args.algorithm, out_dir=out, progress=not args.no_progress)
+    print(f"rpo: {result.sim_time:.1f} s simulated in {time.perf_counter() - t0:.2f} s "
+          f"({result.real_time_factor:.1f}x real time); results in {result.csv_path}")
+    report = report_for(structure.name)
+    if report is not None:
+        report(structure, result, out)
+    return 0
+
+
+def _apply_set(structure, item: str) -> None:
+    from systems.errors import SystemStructureError
+
+    target, sep, raw = item.partition("=")
+    if not sep or "." not in target:
+        raise SystemStructureError(f"--set expects COMP.VAR=VALUE, got {item!r}", "command line")
+    values = [_parse_value(v) for v in raw.split(",")]
+    if len(values) == 1:
+        structure.set(target, values[0])
+    else:
+        for i, v in enumerate(values, start=1):
+            structure.set(f"{target}[{i}]", v)
+
+
+def _parse_value(raw: str) -> Any:
+    raw = raw.strip()
+    if raw.lower() in ("true", "false"):
+        return raw.lower() == "true"
+    try:
+        return float(raw)
+    except ValueError:
+        return raw
+
+
+# -- info ----------------------------------------------------------------------
+def _cmd_info(args) -> int:
+    from systems.errors import SystemStructureError
+
+    path: Path = args.path
+    if not path.is_file():
+        raise SystemStructureError(f"file not found: {path}", "rpo info")
+    if path.suffix.lower() == ".fmu":
+        _print_fmu(path)
+    elif path.suffix.lower() in (".ssd", ".ssp"):
+        _print_system(path)
+    else:
+        raise SystemStructureError(f"expected an .fmu, .ssd or .ssp file, got {path.name}", "rpo info")
+    return 0
+
+
+def _print_fmu(path: Path) -> None:
+    from fmpy import read_model_description
+
+    try:
+        md = read_model_description(str(path))
+    except Exception as exc:  # noqa: BLE001 - FMPy raises bare exceptions for bad archives
+        from systems.errors import SystemStructureError
+        raise SystemStructureError(f"not a valid FMU: {exc}", path.name) from None
+    print(f"{md.modelName}  (FMI {md.fmiVersion}, {md.generationTool})\n  {md.description or ''}\n")
+    print(f"{'causality':<10} {'type':<8} {'name':<24} {'unit / description'}")
+    for v in md.modelVariables:
+        start = f" = {v.start}" if v.start is not None and v.type != "String" else ""
+        print(f"{v.causality:<10} {v.type:<8} {v.name:<24} {v.description or ''}{start}")
+
+
+def _print_system(path: Path) -> None:
+    from systems.ssp import read_system
+
+    s = read_system(path)
+    print(f"system {s.name}: base step {s.base_step} s, {s.start_time} .. {s.stop_time} s")
+    for c in s.components:
+        print(f"  {c.name:<12} step {s.step_of(c):>6} s  {c.fmu}  ({len(c.params)} parameters set)")
+    for con in s.connections:
+        print(f"  {con}")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

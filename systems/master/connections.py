@@ -1,0 +1,81 @@
+"""Move connected values between slaves, resolved to value references once.
+
+After a source steps, its connected outputs are read once (grouped by FMI
+type) into :attr:`Transfers.latest`. Before a destination steps, its inputs
+are set from there, again grouped by type, but only from sources that have
+produced something new since the last hand-over: an FMI input keeps its value,
+so a 5 s image string is copied once per image, not once per 0.1 s tick.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import Any
+
+from systems.master.slaves import Slave
+from systems.structure import Connection
+
+TYPES = ("Real", "Integer", "Boolean", "String")
+
+
+@dataclass
+class _Route:
+    """All values one destination takes from one source, by type."""
+
+    src: str
+    # kind -> (indices into the source's output list of that kind, destination vrs)
+    by_type: dict[str, tuple[list[int], list[int]]] = field(default_factory=dict)
+    seen_version: int = 0  # version 0: the source has published nothing yet
+
+
+class Transfers:
+    """The resolved connection graph of a system."""
+
+    def __init__(self, slaves: dict[str, Slave], connections: list[Connection]) -> None:
+        self.slaves = slaves
+        self.out_vrs: dict[str, dict[str, list[int]]] = {n: {k: [] for k in TYPES} for n in slaves}
+        self.latest: dict[str, dict[str, list[Any]]] = {n: {k: [] for k in TYPES} for n in slaves}
+        self.version: dict[str, int] = {n: 0 for n in slaves}
+        self.routes: dict[str, list[_Route]] = defaultdict(list)
+        index: dict[tuple[str, str], int] = {}
+        for con in connections:
+            src, dst = slaves[con.src], slaves[con.dst]
+            kind = src.type_of(con.src_var)
+            key = (con.src, con.src_var)
+            if key not in index:
+                index[key] = len(self.out_vrs[con.src][kind])
+                self.out_vrs[con.src][kind].append(src.vr(con.src_var))
+            route = next((r for r in self.routes[con.dst] if r.src == con.src), None)
+            if route is None:
+                route = _Route(con.src)
+                self.routes[con.dst].append(route)
+            idx, vrs = route.by_type.setdefault(kind, ([], []))
+            idx.append(index[key])
+            vrs.append(dst.vr(con.dst_var))
+
+    def read_outputs(self, name: str) -> dict[str, list[Any]]:
+        """Read a slave's connected outputs (call after it stepped)."""
+        slave = self.slaves[name]
+        return {k: slave.get_typed(k, vrs) for k, vrs in self.out_vrs[name].items() if vrs}
+
+    def publish(self, name: str, values: dict[str, list[Any]]) -> None:
+        """Make ``values`` the latest outputs of ``name``."""
+        self.latest[name].update(values)
+        self.version[name] += 1
+
+    def feed(self, name: str) -> None:
+        """Set every input of ``name`` whose source has published since last time."""
+        dst = self.slaves[name]
+        for route in self.routes.get(name, ()):
+            version = self.version[route.src]
+            if version == route.seen_version:
+                continue
+            latest = self.latest[route.src]
+            for kind, (idx, vrs) in route.by_type.items():
+                dst.set_typed(kind, vrs, [latest[kind][i] for i in idx])
+            route.seen_version = version
+
+    def sources_of(self) -> set[tuple[str, str]]:
+        """Edges ``(src, dst)`` of the component graph."""
+        return {(r.src, dst) for dst, routes in self.routes.items() for r in routes}

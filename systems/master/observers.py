@@ -1,0 +1,97 @@
+"""Observers watch a run; they never change it (libcosim's observer concept).
+
+The master calls ``on_start(columns, t0, t_stop)`` once, ``on_sample(t, row)``
+at every output interval, ``on_progress(t)`` now and then, and
+``on_finish(ok, message)`` exactly once, also when the run fails, so what was
+recorded before a failure is on disk.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+class Observer:
+    """Base class with no-op hooks."""
+
+    def on_start(self, columns: list[str], t0: float, t_stop: float) -> None: ...
+
+    def on_sample(self, t: float, row: list[Any]) -> None: ...
+
+    def on_progress(self, t: float) -> None: ...
+
+    def on_finish(self, ok: bool, message: str = "") -> None: ...
+
+
+class CsvWriter(Observer):
+    """Stream samples to a CSV file that ``fmpy.util.read_csv`` reads.
+
+    Each row is flushed as it is written: a run that fails at ``t`` keeps
+    every sample before ``t``.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._file = None
+
+    def on_start(self, columns, t0, t_stop):
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "w", buffering=1)
+        self._file.write(",".join(f'"{c}"' for c in ["time", *columns]) + "\n")
+
+    def on_sample(self, t, row):
+        self._file.write(",".join([repr(float(t)), *(_literal(v) for v in row)]) + "\n")
+
+    def on_finish(self, ok, message=""):
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+class MemoryRecorder(Observer):
+    """Keep samples in memory; :meth:`result` gives a structured array."""
+
+    def __init__(self) -> None:
+        self.columns: list[str] = []
+        self.rows: list[tuple] = []
+
+    def on_start(self, columns, t0, t_stop):
+        self.columns = list(columns)
+
+    def on_sample(self, t, row):
+        self.rows.append((float(t), *(float(v) for v in row)))
+
+    def result(self) -> np.ndarray:
+        dtype = [("time", np.float64)] + [(c, np.float64) for c in self.columns]
+        return np.array(self.rows, dtype=dtype)
+
+
+class ProgressBar(Observer):
+    """A tqdm bar in simulated seconds."""
+
+    def __init__(self, label: str = "rpo") -> None:
+        self.label, self._bar, self._last = label, None, 0.0
+
+    def on_start(self, columns, t0, t_stop):
+        from tqdm import tqdm
+
+        self._bar = tqdm(total=round(t_stop - t0, 6), desc=self.label, unit="s sim", leave=True,
+                         bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]")
+        self._t0 = self._last = t0
+
+    def on_progress(self, t):
+        self._bar.update(t - self._last)
+        self._last = t
+
+    def on_finish(self, ok, message=""):
+        if self._bar is not None:
+            self._bar.close()
+
+
+def _literal(v: Any) -> str:
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    return repr(float(v))

@@ -1,0 +1,159 @@
+"""One FMU instance on FMPy's ``FMU2Slave``, with its life cycle made safe.
+
+:class:`Slave` owns the extracted FMU folder, the FMI instance and the FMU's
+log. Every FMI failure becomes an :class:`~systems.errors.FmuStepError` that
+names the component, the time and the FMU's last log message. :func:`open_slaves`
+is a context manager that always calls ``terminate()`` and ``freeInstance()``
+on every instance, also on error paths (skipping them can corrupt memory at
+interpreter exit).
+"""
+
+from __future__ import annotations
+
+import shutil
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator
+
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+
+from systems.errors import FmuStepError
+from systems.structure import Component
+
+_STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+
+
+class Slave:
+    """A co-simulation FMU instance.
+
+    Parameters
+    ----------
+    component : Component
+        Name, FMU file and parameters from the system structure.
+    """
+
+    def __init__(self, component: Component) -> None:
+        self.name = component.name
+        self.component = component
+        md = read_model_description(str(component.fmu), validate=False)
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.log: list[str] = []
+        self._dir = extract(str(component.fmu))
+        self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._dir,
+                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        self._state = "loaded"
+        self.t = 0.0
+        self.steps = 0
+
+    # -- life cycle -----------------------------------------------------------
+    def instantiate(self) -> None:
+        self._callbacks = fmi2CallbackFunctions()  # kept on self: C holds the pointer
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+        self._state = "instantiated"
+
+    def setup(self, start_time: float) -> None:
+        self.t = start_time
+        self._call("fmi2SetupExperiment", self._fmu.setupExperiment, startTime=start_time)
+        self.set(self.component.params)
+
+    def enter_initialization(self) -> None:
+        self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
+        self._state = "initializing"
+
+    def exit_initialization(self) -> None:
+        n_log = len(self.log)
+        self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+        self._state = "stepping"
+        # an FMU that logged an error while initialising has failed even if it returned OK
+        errors = [m for m in self.log[n_log:] if m.startswith(("[error]", "[fatal]"))]
+        if errors:
+            raise FmuStepError(self.name, self.t, "fmi2ExitInitializationMode", "error", errors)
+
+    def do_step(self, t: float, h: float) -> None:
+        self.t = t
+        self._call("fmi2DoStep", self._fmu.doStep, currentCommunicationPoint=t, communicationStepSize=h)
+        self.steps += 1
+
+    def close(self) -> None:
+        """Terminate (if initialised) and free the instance; never raises."""
+        try:
+            if self._state in ("initializing", "stepping"):
+                self._fmu.terminate()
+        except Exception:  # noqa: BLE001 - closing must go on whatever the FMU says
+            pass
+        try:
+            if self._state != "loaded":
+                self._fmu.freeInstance()
+        except Exception:  # noqa: BLE001
+            pass
+        self._state = "closed"
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+    # -- values -----------------------------------------------------------------
+    def vr(self, name: str) -> int:
+        return self.variables[name].valueReference
+
+    def type_of(self, name: str) -> str:
+        return self.variables[name].type
+
+    def set(self, values: dict[str, Any]) -> None:
+        """Set variables by name, grouped by FMI type."""
+        grouped: dict[str, tuple[list[int], list[Any]]] = {}
+        for name, value in values.items():
+            vrs, vals = grouped.setdefault(self.type_of(name), ([], []))
+            vrs.append(self.vr(name))
+            vals.append(value)
+        for kind, (vrs, vals) in grouped.items():
+            self.set_typed(kind, vrs, vals)
+
+    def set_typed(self, kind: str, vrs: list[int], values: list[Any]) -> None:
+        if kind == "Real":
+            self._call("fmi2SetReal", self._fmu.setReal, vrs, [float(v) for v in values])
+        elif kind == "Integer":
+            self._call("fmi2SetInteger", self._fmu.setInteger, vrs, [int(v) for v in values])
+        elif kind == "Boolean":
+            self._call("fmi2SetBoolean", self._fmu.setBoolean, vrs, [bool(v) for v in values])
+        else:
+            strs = [v.decode() if isinstance(v, bytes) else str(v) for v in values]
+            self._call("fmi2SetString", self._fmu.setString, vrs, strs)
+
+    def get_typed(self, kind: str, vrs: list[int]) -> list[Any]:
+        if not vrs:
+            return []
+        getter = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger,
+                  "Boolean": self._fmu.getBoolean, "String": self._fmu.getString}[kind]
+        return list(self._call(f"fmi2Get{kind}", getter, vrs))
+
+    # -- internals --------------------------------------------------------------
+    def _on_log(self, component, instance_name, status, category, message) -> None:
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+        self.log.append(f"[{_STATUS[status] if 0 <= status < len(_STATUS) else status}] {text}")
+
+    def _call(self, function: str, fn, *args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except FMICallException as exc:
+            status = _STATUS[exc.status] if 0 <= exc.status < len(_STATUS) else str(exc.status)
+            raise FmuStepError(self.name, self.t, function, status, self.log) from None
+        except Exception as exc:  # ctypes / instantiate failures carry no FMI status
+            raise FmuStepError(self.name, self.t, function, "error", self.log + [str(exc)]) from None
+
+
+@contextmanager
+def open_slaves(components: list[Component]) -> Iterator[dict[str, Slave]]:
+    """Load and instantiate every component; close all of them on exit."""
+    slaves: dict[str, Slave] = {}
+    try:
+        for comp in components:
+            slaves[comp.name] = Slave(comp)
+            slaves[comp.name].instantiate()
+        yield slaves
+    finally:
+        for slave in slaves.values():
+            slave.close()

@@ -1,0 +1,1 @@
+"""Reports of the shipped systems (registered with :mod:`systems.reports`)."""

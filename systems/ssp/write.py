@@ -1,0 +1,117 @@
+"""Write a :class:`SystemStructure` as an ``.ssd`` (or an ``.ssp`` with its FMUs).
+
+The output is what libcosim's ``ssp_parser`` reads: literal ``ssd:/ssc:/ssv:/
+osp:`` prefixes, an ``ssd:Connector`` (with its ``ssc:`` type) for every
+connected variable, parameters inline as ``ssv:ParameterSet``, each step as an
+``osp:StepSizeHint`` and the base step as ``osp:FixedStepAlgorithm``.
+"""
+
+from __future__ import annotations
+
+import os
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from lxml import etree
+
+from systems.ssp.xml import NS, OSP_ANNOTATION, q
+from systems.structure import Component, SystemStructure, variables
+
+_TYPES = {bool: "Boolean", int: "Integer", float: "Real", str: "String"}
+
+
+def write_ssd(structure: SystemStructure, path: str | Path, fmu_source=None) -> Path:
+    """Write ``structure`` to ``path``.
+
+    Parameters
+    ----------
+    fmu_source : callable, optional
+        ``fmu_source(component) -> str`` gives the ``source`` attribute;
+        default: the FMU path relative to the ``.ssd`` folder.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if fmu_source is None:
+        def fmu_source(comp: Component) -> str:
+            return Path(os.path.relpath(comp.fmu.resolve(), path.parent.resolve())).as_posix()
+    root = _document(structure, fmu_source)
+    etree.ElementTree(root).write(str(path), xml_declaration=True, encoding="UTF-8", pretty_print=True)
+    return path
+
+
+def write_ssp(structure: SystemStructure, path: str | Path) -> Path:
+    """Zip ``SystemStructure.ssd`` with the FMUs under ``resources/``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    root = _document(structure, lambda c: f"resources/{c.fmu.name}")
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("SystemStructure.ssd", etree.tostring(root, xml_declaration=True, encoding="UTF-8",
+                                                              pretty_print=True))
+        for fmu in sorted({c.fmu.resolve() for c in structure.components}):
+            archive.write(fmu, f"resources/{fmu.name}")
+    return path
+
+
+def _document(structure: SystemStructure, fmu_source) -> etree._Element:
+    root = etree.Element(q("ssd:SystemStructureDescription"), nsmap=NS, name=structure.name, version="1.0")
+    system = etree.SubElement(root, q("ssd:System"), name=structure.name)
+    elements = etree.SubElement(system, q("ssd:Elements"))
+    for comp in structure.components:
+        _component(elements, structure, comp, fmu_source(comp))
+    cons = etree.SubElement(system, q("ssd:Connections"))
+    for con in structure.connections:
+        etree.SubElement(cons, q("ssd:Connection"), startElement=con.src, startConnector=con.src_var,
+                         endElement=con.dst, endConnector=con.dst_var)
+    exp = etree.SubElement(root, q("ssd:DefaultExperiment"), startTime=repr(float(structure.start_time)))
+    if structure.stop_time is not None:
+        exp.set("stopTime", repr(float(structure.stop_time)))
+    algo = etree.SubElement(_osp_annotation(exp), q("osp:Algorithm"))
+    etree.SubElement(algo, q("osp:FixedStepAlgorithm"), baseStepSize=repr(float(structure.base_step)))
+    return root
+
+
+def _component(parent, structure: SystemStructure, comp: Component, source: str) -> None:
+    el = etree.SubElement(parent, q("ssd:Component"), name=comp.name, source=source,
+                          type="application/x-fmu-sharedlibrary")
+    fmi_vars = variables(comp.fmu) if comp.fmu.is_file() else {}
+    used = [(c.src_var, "output") for c in structure.connections if c.src == comp.name]
+    used += [(c.dst_var, "input") for c in structure.connections if c.dst == comp.name]
+    if used:
+        connectors = etree.SubElement(el, q("ssd:Connectors"))
+        for var, kind in dict.fromkeys(used):
+            con = etree.SubElement(connectors, q("ssd:Connector"), name=var, kind=kind)
+            etree.SubElement(con, q(f"ssc:{_type_of(fmi_vars, var, None)}"))
+    if comp.params:
+        pvals = etree.SubElement(etree.SubElement(etree.SubElement(el, q("ssd:ParameterBindings")),
+                                                  q("ssd:ParameterBinding")), q("ssd:ParameterValues"))
+        pset = etree.SubElement(pvals, q("ssv:ParameterSet"), version="1.0", name=f"{comp.name}_parameters")
+        params = etree.SubElement(pset, q("ssv:Parameters"))
+        for name, value in comp.params.items():
+            p = etree.SubElement(params, q("ssv:Parameter"), name=name)
+            kind = _type_of(fmi_vars, name, value)
+            etree.SubElement(p, q(f"ssv:{kind}"), value=_literal(value, kind))
+    step = structure.step_of(comp)
+    etree.SubElement(_osp_annotation(el), q("osp:StepSizeHint"), value=repr(float(step)))
+
+
+def _osp_annotation(parent) -> etree._Element:
+    anns = etree.SubElement(parent, q("ssd:Annotations"))
+    return etree.SubElement(anns, q("ssc:Annotation"), type=OSP_ANNOTATION)
+
+
+def _type_of(fmi_vars: dict, name: str, value: Any) -> str:
+    # the FMU's declared type wins: a Real parameter given as 3 must stay Real
+    if name in fmi_vars:
+        return fmi_vars[name].type
+    return _TYPES.get(type(value), "Real")
+
+
+def _literal(value: Any, kind: str) -> str:
+    if kind == "Boolean":
+        return "true" if value and str(value).lower() not in ("false", "0") else "false"
+    if kind == "Real":
+        return repr(float(value))
+    if kind == "Integer":
+        return str(int(value))
+    return str(value)

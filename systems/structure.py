@@ -1,0 +1,200 @@
+"""A co-simulation system as pure data: components, connections, parameters.
+
+``SystemStructure`` is what an ``.ssd`` file holds (``systems.ssp``) and what
+the master runs (``systems.master.run``). It is validated as a whole
+(:meth:`SystemStructure.validate`) against the FMUs' model descriptions: every
+problem found is listed in one :class:`~systems.errors.SystemStructureError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from fmpy import read_model_description
+
+from systems.errors import SystemStructureError
+
+_STEP_RTOL = 1e-9  # a step is a multiple of the base step if k*h0 matches to this relative error
+
+
+@dataclass
+class Component:
+    """One FMU instance in a system.
+
+    Parameters
+    ----------
+    name : str
+        Instance name, unique in the system (``dynamics``, ``camera`` ...).
+    fmu : Path
+        The ``.fmu`` file.
+    step : float, optional
+        Communication step of this instance [s]; ``None`` means the base step.
+    params : dict
+        Start values of parameters (and inputs), by FMI variable name.
+    """
+
+    name: str
+    fmu: Path
+    step: float | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``src.var -> dst.var`` between two scalar FMI variables."""
+
+    src: str
+    src_var: str
+    dst: str
+    dst_var: str
+
+    def __str__(self) -> str:
+        return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
+
+
+@dataclass
+class SystemStructure:
+    """Components and connections, with the base step and default experiment."""
+
+    name: str
+    base_step: float
+    components: list[Component] = field(default_factory=list)
+    connections: list[Connection] = field(default_factory=list)
+    start_time: float = 0.0
+    stop_time: float | None = None
+
+    # -- building -----------------------------------------------------------
+    def add(self, name: str, fmu: str | Path, step: float | None = None, **params: Any) -> Component:
+        """Add a component and return it."""
+        comp = Component(name, Path(fmu), step, dict(params))
+        self.components.append(comp)
+        return comp
+
+    def component(self, name: str) -> Component:
+        """The component called ``name``."""
+        for comp in self.components:
+            if comp.name == name:
+                return comp
+        raise SystemStructureError(f"no component named {name!r}", self.name)
+
+    def connect(self, src: str, dst: str) -> None:
+        """Connect ``"a.var"`` to ``"b.var"``.
+
+        A vector port name (``"dyn.r_CT_C"``) connects every element
+        (``r_CT_C[1]``...) found in the source FMU's model description.
+        """
+        (s, sv), (d, dv) = _split(src), _split(dst)
+        names = variables(self.component(s).fmu)
+        if sv in names:
+            self.connections.append(Connection(s, sv, d, dv))
+            return
+        elements = vector_elements(names, sv)
+        if not elements:
+            raise SystemStructureError(f"{src}: no such variable in {self.component(s).fmu.name}", self.name)
+        for i in range(1, len(elements) + 1):
+            self.connections.append(Connection(s, f"{sv}[{i}]", d, f"{dv}[{i}]"))
+
+    def set(self, target: str, value: Any) -> None:
+        """Set a parameter (or input start value) ``"comp.var"``."""
+        comp, var = _split(target)
+        self.component(comp).params[var] = value
+
+    # -- derived ------------------------------------------------------------
+    def step_of(self, comp: Component) -> float:
+        return self.base_step if comp.step is None else comp.step
+
+    def decimation(self, comp: Component) -> int:
+        """Integer ``k`` with ``step = k * base_step``."""
+        return int(round(self.step_of(comp) / self.base_step))
+
+    # -- validation -----------------------------------------------------------
+    def validate(self) -> None:
+        """Check the whole system; raise one error listing every problem."""
+        problems: list[str] = []
+        if not self.base_step > 0:
+            problems.append(f"base step must be > 0 s, got {self.base_step}")
+        seen: set[str] = set()
+        for comp in self.components:
+            if comp.name in seen:
+                problems.append(f"component name {comp.name!r} used twice")
+            seen.add(comp.name)
+            problems.extend(self._component_problems(comp))
+        if not problems:
+            problems.extend(self._connection_problems())
+        if problems:
+            raise SystemStructureError(problems, self.name)
+
+    def _component_problems(self, comp: Component) -> list[str]:
+        if not comp.fmu.is_file():
+            return [f"{comp.name}: FMU file not found: {comp.fmu}"]
+        out = []
+        step = self.step_of(comp)
+        k = step / self.base_step if self.base_step > 0 else 0
+        if step <= 0 or abs(k - round(k)) > _STEP_RTOL * max(1.0, k) or round(k) < 1:
+            out.append(f"{comp.name}: step {step} s is not a positive integer multiple of the base step {self.base_step} s")
+        names = variables(comp.fmu)
+        for var, value in comp.params.items():
+            if var not in names:
+                out.append(f"{comp.name}: unknown variable {var!r} (set to {value!r})")
+            elif names[var].causality not in ("parameter", "input"):
+                out.append(f"{comp.name}.{var} is an {names[var].causality}, it cannot be set")
+        return out
+
+    def _connection_problems(self) -> list[str]:
+        out, fed = [], {}
+        comps = {c.name: c for c in self.components}
+        for con in self.connections:
+            if con.src not in comps or con.dst not in comps:
+                missing = con.src if con.src not in comps else con.dst
+                out.append(f"connection {con}: no component named {missing!r}")
+                continue
+            src = variables(comps[con.src].fmu).get(con.src_var)
+            dst = variables(comps[con.dst].fmu).get(con.dst_var)
+            if src is None:
+                out.append(f"connection {con}: unknown variable {con.src}.{con.src_var}")
+            if dst is None:
+                out.append(f"connection {con}: unknown variable {con.dst}.{con.dst_var}")
+            if src is None or dst is None:
+                continue
+            if src.causality != "output":
+                out.append(f"connection {con}: source is an {src.causality}, not an output")
+            if dst.causality != "input":
+                out.append(f"connection {con}: destination is an {dst.causality}, not an input")
+            if src.type != dst.type:
+                out.append(f"connection {con}: type {src.type} -> {dst.type}")
+            key = (con.dst, con.dst_var)
+            if key in fed:
+                out.append(f"{con.dst}.{con.dst_var} is fed twice ({fed[key]} and {con})")
+            fed[key] = con
+        return out
+
+
+def _split(dotted: str) -> tuple[str, str]:
+    comp, sep, var = dotted.partition(".")
+    if not sep or not comp or not var:
+        raise SystemStructureError(f"expected 'component.variable', got {dotted!r}")
+    return comp, var
+
+
+@lru_cache(maxsize=64)
+def _variables_cached(path: str, mtime: float) -> dict:
+    md = read_model_description(path, validate=False)
+    return {v.name: v for v in md.modelVariables}
+
+
+def variables(fmu: Path) -> dict:
+    """FMI scalar variables of an FMU by name (cached per file and mtime)."""
+    fmu = Path(fmu)
+    return _variables_cached(str(fmu.resolve()), fmu.stat().st_mtime)
+
+
+def vector_elements(names: dict, base: str) -> list[str]:
+    """``base[1]``, ``base[2]``... present in ``names`` (stops at the first gap)."""
+    out, i = [], 1
+    while f"{base}[{i}]" in names:
+        out.append(f"{base}[{i}]")
+        i += 1
+    return out
