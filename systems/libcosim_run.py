@@ -33,9 +33,8 @@ def run_libcosim(system: str | Path, stop_time: float, base_step: float, record:
         Structured array with ``time`` and one column per recorded variable,
         from ``t = base_step`` to ``stop_time``.
     """
-    from libcosimpy.CosimEnums import CosimLogLevel
     from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import log_output_level
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.ERROR)
