@@ -1,0 +1,99 @@
+"""Waypoint guidance: the manoeuvre time table as a smooth reference.
+
+The table (paper Table 1 / Fig. 10) is a list of waypoints ``(t_k, p_k)``:
+the reference is at ``p_k`` at time ``t_k`` and moves from ``p_k`` to
+``p_{k+1}`` along a straight line in {T} with the quintic smoothstep
+``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5``, ``tau = (t - t_k)/(t_{k+1} - t_k)``.
+A hold is two consecutive waypoints at the same place. Before ``t_0`` and
+after the last time the reference stays at the end points.
+
+Why quintic: velocity *and* acceleration are continuous (zero at both ends),
+so the velocity and acceleration feedforward of the position law have no
+jumps and the thrusters see no step commands when a transfer starts. A cosine
+blend has continuous velocity but an acceleration step at both ends.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from blocks.errors import ParameterError
+
+
+def smoothstep5(tau: float) -> tuple[float, float, float]:
+    """Quintic blend and its first two derivatives with respect to ``tau``.
+
+    Parameters
+    ----------
+    tau : float
+        Normalised time in the segment, clipped to ``[0, 1]``.
+
+    Returns
+    -------
+    s, ds, dds : float
+        ``s(tau)``, ``s'(tau)``, ``s''(tau)`` (dimensionless).
+    """
+    t = min(max(tau, 0.0), 1.0)
+    s = t**3 * (10.0 - 15.0 * t + 6.0 * t * t)
+    ds = 30.0 * t * t * (1.0 - t) ** 2
+    dds = 60.0 * t * (1.0 - t) * (1.0 - 2.0 * t)
+    return s, ds, dds
+
+
+@dataclass(frozen=True)
+class WaypointTable:
+    """A time table of reference positions in {T}.
+
+    Parameters
+    ----------
+    t : (n,) ndarray
+        Waypoint times [s], strictly increasing.
+    r_T : (n, 3) ndarray
+        Reference chaser positions relative to the target, in {T} [m].
+    """
+
+    t: np.ndarray
+    r_T: np.ndarray
+
+    @classmethod
+    def from_params(cls, wp_n: int, wp_t: np.ndarray, wp_r_T: np.ndarray) -> "WaypointTable":
+        """Build the table from the block's flat parameter arrays.
+
+        Raises
+        ------
+        ParameterError
+            If the first ``wp_n`` times are not strictly increasing.
+        """
+        t = np.asarray(wp_t, dtype=float)[:wp_n]
+        r = np.asarray(wp_r_T, dtype=float).reshape(-1, 3)[:wp_n]
+        if np.any(np.diff(t) <= 0.0):
+            raise ParameterError(f"block controller: wp_t must be strictly increasing, got {t.tolist()}")
+        return cls(t=t, r_T=r)
+
+    def reference(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reference position, velocity and acceleration at ``time``.
+
+        Parameters
+        ----------
+        time : float
+            Simulation time [s].
+
+        Returns
+        -------
+        r_req_T, v_req_T, a_req_T : (3,) ndarray
+            Position [m] and its first and second time derivatives taken in
+            {T} [m/s, m/s^2], all in {T}.
+        """
+        t, r = self.t, self.r_T
+        zero = np.zeros(3)
+        if time <= t[0] or len(t) == 1:
+            return r[0].copy(), zero, zero.copy()
+        if time >= t[-1]:
+            return r[-1].copy(), zero, zero.copy()
+        k = int(np.searchsorted(t, time, side="right")) - 1
+        duration = t[k + 1] - t[k]
+        delta = r[k + 1] - r[k]
+        s, ds, dds = smoothstep5((time - t[k]) / duration)
+        return r[k] + s * delta, (ds / duration) * delta, (dds / duration**2) * delta
