@@ -1,0 +1,221 @@
+"""Front-surface model: the part of the target model the stereo rig can see.
+
+Terui §2.5: at the predicted pose (from the EKF), only the "viewable" part of
+the model point set corresponds to the measured stereo points; ICP matches
+against that part (the front-surface model), which avoids the wrong minima of
+matching measured points against the hidden back of the target.
+
+Done in three steps on dense surface samples drawn once
+(:class:`FrontSurfaceModel`):
+
+1. back faces removed: the outward normal must face the camera,
+   ``n . (X - c) < 0`` for the camera centre c;
+2. field of view: the point projects inside the image(s), in front of the rig;
+3. occlusion removed by exact ray tests (trimesh's embree intersector, built
+   once): a sample is hidden if the ray from the camera hits the mesh
+   before reaching it. Rays are cast only for a random batch of candidates
+   (about twice the requested number), not for every sample.
+
+With ``both_cameras`` (default) a point must pass 1-3 for the left and the
+right camera, as a stereo match needs both views.
+
+Pose convention: ``p_C = r_CT_C + D_CT X_T``, ``D_CT = dcm(q_TC).T``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import trimesh
+
+from blocks.frames import dcm
+
+__all__ = ["FrontSurface", "FrontSurfaceModel", "front_surface"]
+
+
+@dataclass(frozen=True)
+class FrontSurface:
+    """Visible model points at one pose.
+
+    Attributes
+    ----------
+    points_T : (m, 3) ndarray
+        Visible model surface points in {T} [m].
+    normals_T : (m, 3) ndarray
+        Their outward unit normals in {T}.
+    roi : tuple of 4 int or None
+        Left-image box ``(u0, v0, u1, v1)`` [px] (half-open) holding the
+        projection of the whole model plus a margin, clipped to the image;
+        None if the model is (partly) behind the rig or wholly outside.
+    """
+
+    points_T: np.ndarray
+    normals_T: np.ndarray
+    roi: tuple[int, int, int, int] | None
+
+    @property
+    def n_points(self) -> int:
+        """Number of visible model points returned."""
+        return int(self.points_T.shape[0])
+
+
+def _mesh_of(model: Any) -> trimesh.Trimesh:
+    return model.mesh if hasattr(model, "mesh") else model
+
+
+class FrontSurfaceModel:
+    """Dense model samples and a ray intersector, prepared once.
+
+    Parameters
+    ----------
+    model : TargetModel or trimesh.Trimesh
+        The target in {T} [m] (``renderer.target.TargetModel``: its
+        ``sample_points`` is used, so the samples are the renderer's model).
+    n_samples : int
+        Number of area-uniform surface samples drawn once.
+    seed : int
+        Seed of the sampling.
+    """
+
+    def __init__(self, model: Any, n_samples: int = 30000, seed: int = 0):
+        self.mesh = _mesh_of(model)
+        if hasattr(model, "sample_points"):
+            pts, nrm = model.sample_points(n_samples, seed=seed)
+        else:
+            pts, face = trimesh.sample.sample_surface(self.mesh, n_samples, seed=seed)
+            nrm = self.mesh.face_normals[face]
+        self.points_T = np.ascontiguousarray(pts, dtype=float)
+        self.normals_T = np.ascontiguousarray(nrm, dtype=float)
+        self.vertices_T = np.asarray(self.mesh.vertices, dtype=float)
+        if trimesh.ray.has_embree:
+            from trimesh.ray.ray_pyembree import RayMeshIntersector
+        else:  # pragma: no cover - embreex is a dependency; the numpy engine is slow but exact
+            from trimesh.ray.ray_triangle import RayMeshIntersector
+        self._rays = RayMeshIntersector(self.mesh)
+        self._eps = 1e-6 * float(self.mesh.scale) + 1e-4  # [m] tolerance of "hit before the sample"
+
+    def _camera_centres_T(self, D_TC: np.ndarray, r_CT_C: np.ndarray, rig: Any, both: bool) -> list[np.ndarray]:
+        D_KC = np.asarray(rig.D_KC, dtype=float)
+        xs = (-0.5, 0.5) if both else (-0.5,)
+        return [D_TC @ (D_KC.T @ np.array([s * rig.baseline, 0.0, 0.0]) - r_CT_C) for s in xs]
+
+    def _in_view(self, X_T: np.ndarray, D_CT: np.ndarray, r_CT_C: np.ndarray, rig: Any, both: bool) -> np.ndarray:
+        p_K = (X_T @ D_CT.T + r_CT_C) @ np.asarray(rig.D_KC, dtype=float).T
+        z = p_K[:, 2]
+        ok = z > 1e-6
+        zs = np.where(ok, z, 1.0)
+        v = rig.fy * p_K[:, 1] / zs + rig.cy
+        ok &= (v >= -0.5) & (v <= rig.height - 0.5)
+        for s in (-0.5, 0.5) if both else (-0.5,):
+            u = rig.fx * (p_K[:, 0] - s * rig.baseline) / zs + rig.cx
+            ok &= (u >= -0.5) & (u <= rig.width - 0.5)
+        return ok
+
+    def _unoccluded(self, X_T: np.ndarray, c_T: np.ndarray) -> np.ndarray:
+        # Rays from the camera toward each candidate; hidden if the first hit
+        # is nearer than the candidate itself.
+        d = X_T - c_T
+        dist = np.linalg.norm(d, axis=1)
+        d = d / dist[:, None]
+        origins = np.broadcast_to(c_T, X_T.shape)
+        tri, ray, loc = self._rays.intersects_id(origins, d, multiple_hits=False, return_locations=True)
+        hit = np.full(len(X_T), np.inf)
+        hit[ray] = np.linalg.norm(loc - c_T, axis=1)
+        return hit >= dist - self._eps
+
+    def roi(self, D_CT: np.ndarray, r_CT_C: np.ndarray, rig: Any, margin: int = 16) -> tuple[int, int, int, int] | None:
+        """Left-image box of the projected model vertices plus a margin [px]."""
+        p_K = (self.vertices_T @ D_CT.T + r_CT_C) @ np.asarray(rig.D_KC, dtype=float).T
+        if np.any(p_K[:, 2] <= 1e-6):
+            return None
+        u = rig.fx * (p_K[:, 0] + 0.5 * rig.baseline) / p_K[:, 2] + rig.cx
+        v = rig.fy * p_K[:, 1] / p_K[:, 2] + rig.cy
+        u0, u1 = max(int(np.floor(u.min())) - margin, 0), min(int(np.ceil(u.max())) + margin + 1, int(rig.width))
+        v0, v1 = max(int(np.floor(v.min())) - margin, 0), min(int(np.ceil(v.max())) + margin + 1, int(rig.height))
+        if u1 <= u0 or v1 <= v0:
+            return None
+        return (u0, v0, u1, v1)
+
+    def visible(self, q_TC: np.ndarray, r_CT_C: np.ndarray, rig: Any, n_points: int = 1000, seed: int = 0,
+                both_cameras: bool = True, roi_margin: int = 16) -> FrontSurface:
+        """Front-surface model at a (predicted) pose.
+
+        Parameters
+        ----------
+        q_TC : (4,) ndarray
+            Quaternion {C} -> {T}, scalar-last.
+        r_CT_C : (3,) ndarray
+            Chaser -> target position in {C} [m].
+        rig : StereoRig
+            Camera geometry (``renderer.camera.StereoRig``).
+        n_points : int
+            Number of visible points wanted (fewer if fewer are visible).
+        seed : int
+            Seed of the random choice among the visible samples.
+        both_cameras : bool
+            Require visibility from both cameras (else the left one only).
+        roi_margin : int
+            Margin of the returned ROI [px].
+
+        Returns
+        -------
+        FrontSurface
+            Visible points and normals in {T} and the predicted ROI.
+
+        References
+        ----------
+        Terui, §2.5 ("front surface model").
+        """
+        D_TC = dcm(q_TC)
+        D_CT = D_TC.T
+        r = np.asarray(r_CT_C, dtype=float)
+        centres = self._camera_centres_T(D_TC, r, rig, both_cameras)
+        X, N = self.points_T, self.normals_T
+        front = np.ones(len(X), bool)
+        for c in centres:
+            front &= np.einsum("ij,ij->i", N, X - c) < 0.0
+        cand = np.flatnonzero(front)
+        cand = cand[self._in_view(X[cand], D_CT, r, rig, both_cameras)]
+        cand = np.random.default_rng(seed).permutation(cand)
+        chosen: list[np.ndarray] = []
+        n_have, start, batch = 0, 0, max(2 * int(n_points), 64)
+        while n_have < n_points and start < len(cand):
+            idx = cand[start:start + batch]
+            ok = np.ones(len(idx), bool)
+            for c in centres:
+                ok &= self._unoccluded(X[idx], c)
+            chosen.append(idx[ok][: n_points - n_have])
+            n_have += len(chosen[-1])
+            start += batch
+        sel = np.sort(np.concatenate(chosen)) if chosen else np.zeros(0, dtype=np.intp)
+        return FrontSurface(X[sel].copy(), N[sel].copy(), self.roi(D_CT, r, rig, roi_margin))
+
+
+def front_surface(model: Any, q_TC: np.ndarray, r_CT_C: np.ndarray, rig: Any, n_points: int = 1000,
+                  seed: int = 0) -> FrontSurface:
+    """Front-surface model in one call (prepares the samples every time).
+
+    Parameters
+    ----------
+    model : TargetModel or trimesh.Trimesh
+        Target in {T} [m].
+    q_TC : (4,) ndarray
+        Quaternion {C} -> {T}, scalar-last.
+    r_CT_C : (3,) ndarray
+        Chaser -> target position in {C} [m].
+    rig : StereoRig
+        Camera geometry.
+    n_points : int
+        Number of visible points wanted.
+    seed : int
+        Seed of the sampling and of the choice.
+
+    Returns
+    -------
+    FrontSurface
+        See :meth:`FrontSurfaceModel.visible`; for repeated calls keep a
+        :class:`FrontSurfaceModel` instead.
+    """
+    return FrontSurfaceModel(model, seed=seed).visible(q_TC, r_CT_C, rig, n_points, seed)

@@ -1,0 +1,264 @@
+"""ICP: register measured stereo points onto the target model (Terui §2.4, Fig. 6).
+
+The measured set P (stereo points in {C}) is matched to the model set X
+(front-surface points in {T}). The pose is the paper's: a model point X_T maps
+into {C} by ``p_C = r_CT_C + D_CT X_T`` with ``D_CT = dcm(q_TC).T``.
+
+Each iteration (Fig. 6, boxes 3-7): transform P into {T} with the current
+pose, find the closest model point of each (scipy ``cKDTree``, built once per
+call on the model points), drop bad pairs (adaptive distance gate + trimming),
+solve for the pose, and stop when the change of the mean pair distance is at
+most T_E or after T_m iterations.
+
+Two solvers:
+
+* ``"point_to_point"``: Besl & McKay with Horn's closed form
+  (:mod:`blocks.estimator.horn`), the paper's method. It solves for the
+  absolute pose from the pairs, so nothing accumulates; it creeps along large
+  flat faces (30-40 iterations).
+* ``"point_to_plane"``: Chen & Medioni, linearised least squares on the
+  distances along the model normals, ~8 iterations. A step that raises the
+  mean error is undone and replaced by a Horn step (the guard against the
+  rare divergence of the linearisation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from blocks.errors import ParameterError
+from blocks.estimator.horn import horn_absolute_orientation
+from blocks.frames import canonical, dcm, quat
+
+__all__ = ["IcpConfig", "IcpResult", "icp"]
+
+VARIANTS = ("point_to_point", "point_to_plane")
+
+
+@dataclass(frozen=True)
+class IcpConfig:
+    """Parameters of :func:`icp`.
+
+    Parameters
+    ----------
+    max_iterations : int
+        T_m, the iteration limit (Fig. 6).
+    tolerance : float
+        T_E: stop when the mean pair distance changes by at most this [m].
+    variant : str
+        ``"point_to_plane"`` or ``"point_to_point"`` (Besl-McKay + Horn).
+    gate_k : float
+        Adaptive distance gate: a pair is used if its distance is at most
+        ``gate_k`` x the median pair distance, clipped to
+        [``gate_floor``, ``max_distance``].
+    gate_floor : float
+        Smallest gate [m] (about the stereo noise plus the model sampling).
+    max_distance : float
+        Largest pair distance ever used [m].
+    trim_fraction : float
+        Fraction of the gated pairs with the largest distances also dropped,
+        in [0, 0.9].
+    min_points : int
+        Fewest measured points / used pairs to attempt or accept a solution.
+    max_rotation_deg : float
+        Divergence guard: largest accepted rotation away from the initial
+        attitude [deg].
+    max_translation : float
+        Divergence guard: largest accepted translation away from the initial
+        position [m].
+    """
+
+    max_iterations: int = 40
+    tolerance: float = 1e-4
+    variant: str = "point_to_plane"
+    gate_k: float = 5.0
+    gate_floor: float = 0.05
+    max_distance: float = 2.0
+    trim_fraction: float = 0.1
+    min_points: int = 10
+    max_rotation_deg: float = 30.0
+    max_translation: float = 3.0
+
+    def __post_init__(self) -> None:
+        problems = []
+        if self.variant not in VARIANTS:
+            problems.append(f"variant={self.variant!r} (one of {VARIANTS})")
+        if self.max_iterations < 1:
+            problems.append(f"max_iterations={self.max_iterations} (>= 1)")
+        if self.tolerance < 0:
+            problems.append(f"tolerance={self.tolerance} (>= 0 m)")
+        if not 0 < self.gate_floor <= self.max_distance:
+            problems.append(f"gate_floor={self.gate_floor}, max_distance={self.max_distance} (0 < floor <= max)")
+        if not 0.0 <= self.trim_fraction <= 0.9:
+            problems.append(f"trim_fraction={self.trim_fraction} (in [0, 0.9])")
+        if self.min_points < 3:
+            problems.append(f"min_points={self.min_points} (>= 3)")
+        if problems:
+            raise ParameterError("IcpConfig: " + "; ".join(problems))
+
+
+@dataclass(frozen=True)
+class IcpResult:
+    """Output of :func:`icp`.
+
+    Attributes
+    ----------
+    q_TC : (4,) ndarray
+        Estimated quaternion {C} -> {T}, scalar-last, w >= 0.
+    r_CT_C : (3,) ndarray
+        Estimated chaser -> target position in {C} [m].
+    residual : float
+        RMS distance of the used pairs at the final pose [m].
+    iterations : int
+        Iterations run.
+    n_used : int
+        Pairs used at the final pose (after gate and trimming).
+    converged : bool
+        True if the T_E test stopped the loop (not T_m).
+    ok : bool
+        False when the result must not be used (``reason`` says why); the
+        initial pose is then returned.
+    reason : str
+        Why it stopped or failed.
+    """
+
+    q_TC: np.ndarray
+    r_CT_C: np.ndarray
+    residual: float
+    iterations: int
+    n_used: int
+    converged: bool
+    ok: bool
+    reason: str
+
+
+def _fail(q0: np.ndarray, r0: np.ndarray, reason: str, iterations: int = 0, n_used: int = 0) -> IcpResult:
+    return IcpResult(canonical(q0), np.array(r0, dtype=float), float("nan"), iterations, n_used, False, False, reason)
+
+
+def _select(d: np.ndarray, config: IcpConfig) -> np.ndarray:
+    """Indices of the pairs kept by the adaptive gate and the trimming."""
+    finite = np.isfinite(d)
+    if not finite.any():
+        return np.zeros(0, dtype=np.intp)
+    gate = np.clip(config.gate_k * np.median(d[finite]), config.gate_floor, config.max_distance)
+    keep = np.flatnonzero(finite & (d <= gate))
+    n_trim = int(config.trim_fraction * keep.size)
+    if n_trim:
+        keep = keep[np.argpartition(d[keep], keep.size - n_trim - 1)[: keep.size - n_trim]]
+    return keep
+
+
+def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Small rotation (rotvec) and translation moving x onto the planes (y, n).
+
+    Linearised ``((I + [w x]) x + t - y) . n = 0`` in the least-squares
+    sense; ``lstsq``'s minimum-norm solution leaves unobservable directions
+    (sliding along a plane) unchanged instead of blowing up.
+    """
+    A = np.hstack((np.cross(x, n), n))
+    b = -np.einsum("ij,ij->i", x - y, n)
+    sol, *_ = np.linalg.lstsq(A, b, rcond=1e-8)
+    return sol[:3], sol[3:]
+
+
+def icp(points_C: np.ndarray, model_points_T: np.ndarray, model_normals_T: np.ndarray | None,
+        q_TC0: np.ndarray, r_CT_C0: np.ndarray, config: IcpConfig = IcpConfig()) -> IcpResult:
+    """Register measured points onto the model, from an initial pose.
+
+    Parameters
+    ----------
+    points_C : (n, 3) ndarray
+        Measured surface points in {C} [m] (non-finite rows are dropped).
+    model_points_T : (m, 3) ndarray
+        Model points in {T} [m] (the front-surface model).
+    model_normals_T : (m, 3) ndarray or None
+        Outward unit normals of the model points in {T} (point-to-plane).
+    q_TC0 : (4,) ndarray
+        Initial (predicted) quaternion {C} -> {T}, scalar-last.
+    r_CT_C0 : (3,) ndarray
+        Initial (predicted) chaser -> target position in {C} [m].
+    config : IcpConfig
+        Iteration limits, solver and outlier gate.
+
+    Returns
+    -------
+    IcpResult
+        The pose with ``ok=True``, or ``ok=False`` and a ``reason`` (too
+        few points, degenerate points, divergence); never raises for these.
+
+    References
+    ----------
+    Terui, §2.4 and Fig. 6; Besl & McKay (1992); Horn (1987);
+    Chen & Medioni (1992) for point-to-plane.
+    """
+    q0 = np.asarray(q_TC0, dtype=float)
+    r0 = np.asarray(r_CT_C0, dtype=float)
+    P = np.asarray(points_C, dtype=float).reshape(-1, 3) if np.size(points_C) else np.zeros((0, 3))
+    P = P[np.isfinite(P).all(axis=1)]
+    X = np.asarray(model_points_T, dtype=float).reshape(-1, 3) if np.size(model_points_T) else np.zeros((0, 3))
+    if len(P) < config.min_points:
+        return _fail(q0, r0, f"too few measured points: {len(P)} < min_points={config.min_points}")
+    if len(X) < config.min_points:
+        return _fail(q0, r0, f"too few model points: {len(X)} < min_points={config.min_points}")
+    sv = np.linalg.svd(P - P.mean(axis=0), compute_uv=False)
+    if sv[1] <= 1e-6 * max(sv[0], 1e-12):
+        return _fail(q0, r0, "degenerate measured points (all on one line or one point)")
+    plane = config.variant == "point_to_plane"
+    if plane:
+        if model_normals_T is None or np.shape(model_normals_T) != X.shape:
+            return _fail(q0, r0, "point_to_plane needs model normals of the model points' shape")
+        Nrm = np.asarray(model_normals_T, dtype=float)
+
+    tree = cKDTree(X)
+    D_TC, r = dcm(q0), r0.copy()
+    best = None  # (mean error, D_TC, r, pairs) of the best pose seen (point-to-plane guard)
+    prev_e, converged, reason, m = np.inf, False, "max_iterations reached", 0
+    for m in range(1, config.max_iterations + 1):
+        x = (P - r) @ D_TC.T  # measured points in {T}: x = D_TC (p - r)
+        d, idx = tree.query(x, distance_upper_bound=config.max_distance)
+        keep = _select(d, config)
+        if keep.size < config.min_points:
+            return _fail(q0, r0, f"too few pairs within the gate: {keep.size} < {config.min_points}", m, keep.size)
+        e = float(d[keep].mean())
+        if abs(prev_e - e) <= config.tolerance:
+            converged, reason = True, "converged"
+            break
+        y = X[idx[keep]]
+        if plane and best is not None and e > best[0] * (1.0 + 1e-3):
+            # the linearised step made things worse: back to the best pose, one Horn step from its pairs
+            _, D_TC, r, (pb, yb) = best
+            D_CT, r = horn_absolute_orientation(yb, pb)
+            D_TC = D_CT.T
+            prev_e = best[0]
+            best = None
+            continue
+        if plane:
+            best = (e, D_TC, r, (P[keep], y))
+            w, t = _plane_step(x[keep], y, Nrm[idx[keep]])
+            D_TC = Rotation.from_rotvec(w).as_matrix() @ D_TC
+            r = r - D_TC.T @ t  # x' = R x + t  <=>  D_TC' = R D_TC, r' = r - D_CT' t
+        else:
+            D_CT, r = horn_absolute_orientation(y, P[keep])
+            D_TC = D_CT.T
+        prev_e = e
+
+    q = quat(D_TC)
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(r))):
+        return _fail(q0, r0, "diverged: non-finite pose", m)
+    x = (P - r) @ D_TC.T
+    d, _ = tree.query(x, distance_upper_bound=config.max_distance)
+    keep = _select(d, config)
+    rot = np.degrees(float((Rotation.from_quat(q0).inv() * Rotation.from_quat(q)).magnitude()))
+    shift = float(np.linalg.norm(r - r0))
+    if rot > config.max_rotation_deg or shift > config.max_translation:
+        return _fail(q0, r0, f"diverged: moved {rot:.1f} deg / {shift:.2f} m from the initial pose "
+                     f"(limits {config.max_rotation_deg} deg / {config.max_translation} m)", m, keep.size)
+    if keep.size < config.min_points:
+        return _fail(q0, r0, f"too few pairs at the final pose: {keep.size} < {config.min_points}", m, keep.size)
+    residual = float(np.sqrt(np.mean(d[keep] ** 2)))
+    return IcpResult(q, r, residual, m, int(keep.size), converged, True, reason)

@@ -1,0 +1,390 @@
+"""Area-based stereo matching: rectified grey pair -> 3-D points in {C}.
+
+Terui §2.3, eqs. (1)-(3): for every left-image pixel (I, J) the disparity
+``d*`` minimises the SAD over a (2 N1 + 1) x (2 N2 + 1) window between the left
+image G0 and the right image shifted by d, F1(I, J, d) = G1(I + d, J). OpenCV's
+``StereoBM`` is exactly that block-matching SAD search (square window, 1/16 px
+sub-pixel refinement by a parabola through the SAD minimum), so it does the
+search; this module adds what the paper puts around it:
+
+* LoG band-pass pre-filter (paper) or StereoBM's own x-Sobel pre-filter;
+* left-right consistency check (right-reference disparity by the flip trick:
+  BM on the horizontally flipped, swapped pair);
+* median filtering of the disparity map;
+* "curvature masking": StereoBM's texture threshold and uniqueness ratio
+  (OpenCV does not expose the SAD curve; uniqueness is its discrete stand-in
+  for a sharp minimum) plus a LoG-energy mask computed here;
+* a dark-sky gate (no texture, no match: drop pixels darker than a threshold);
+* reprojection by pinhole maths, 3-D position thresholding (depth gate) and
+  thinning to a point budget (the paper keeps 1/30 of the points).
+
+Frames: the rig's optical frame {K} (x right, y down, z boresight, origin at the
+rig centre, left camera at -b/2 x_K) and the chaser body frame {C},
+``v_C = D_KC.T v_K`` (``docs/conventions.md``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import cv2
+import numpy as np
+
+from blocks.errors import ParameterError, PortError
+
+__all__ = ["StereoConfig", "StereoResult", "stereo_points", "disparity_map", "reproject"]
+
+PREFILTERS = ("xsobel", "log", "normalized")
+
+
+@dataclass(frozen=True)
+class StereoConfig:
+    """Parameters of :func:`stereo_points` (defaults: the measured best trade-off).
+
+    Parameters
+    ----------
+    window : int
+        SAD window side 2 N1 + 1 = 2 N2 + 1 [px], odd, 5..51 (paper: 17, eq. 1).
+    num_disparities : int
+        Disparity search range [px], a positive multiple of 16.
+    min_disparity : int
+        Smallest disparity searched [px].
+    prefilter : str
+        ``"xsobel"`` (StereoBM's x-Sobel), ``"log"`` (the paper's LoG, applied
+        here, then BM's normalised response is off) or ``"normalized"`` (BM's
+        local normalisation of the raw image).
+    log_sigma : float
+        LoG Gaussian sigma [px] (``prefilter="log"``).
+    log_gain : float
+        LoG output gain around grey 128; too strong saturates uint8 and hurts.
+    prefilter_cap : int
+        StereoBM pre-filter clip, 1..63.
+    texture_threshold : int
+        StereoBM texture threshold (sum of |pre-filtered| in the window).
+    uniqueness_ratio : int
+        StereoBM uniqueness ratio [%]: the SAD minimum must beat every other
+        disparity (beyond +-1 px) by this margin: a sharp-minimum mask.
+    lr_max_diff : float
+        Left-right consistency tolerance [px]; negative disables the check.
+    median_ksize : int
+        Median filter size on the disparity map, 0 (off), 3 or 5.
+    log_energy_min : float
+        Minimum mean |LoG| of the left image over the window [grey levels];
+        0 disables (texture mask beyond OpenCV).
+    dark_threshold : int
+        Dark-sky gate: left pixels darker than this grey level are dropped.
+    z_min, z_max : float
+        Depth gate along the boresight z_K [m] (3-D position thresholding).
+    thin_fraction : float
+        Fraction of valid points kept (paper: 1/30), in (0, 1].
+    max_points : int
+        Point budget after thinning (0: no cap).
+    seed : int
+        Seed of the random thinning (reproducible).
+    """
+
+    window: int = 17
+    num_disparities: int = 48
+    min_disparity: int = 0
+    prefilter: str = "xsobel"
+    log_sigma: float = 0.7
+    log_gain: float = 0.5
+    prefilter_cap: int = 31
+    texture_threshold: int = 10
+    uniqueness_ratio: int = 10
+    lr_max_diff: float = 1.0
+    median_ksize: int = 5
+    log_energy_min: float = 0.0
+    dark_threshold: int = 8
+    z_min: float = 1.0
+    z_max: float = 60.0
+    thin_fraction: float = 1.0 / 30.0
+    max_points: int = 2000
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        problems = []
+        if self.window % 2 != 1 or not 5 <= self.window <= 51:
+            problems.append(f"window={self.window} (odd, 5..51)")
+        if self.num_disparities <= 0 or self.num_disparities % 16:
+            problems.append(f"num_disparities={self.num_disparities} (positive multiple of 16)")
+        if self.prefilter not in PREFILTERS:
+            problems.append(f"prefilter={self.prefilter!r} (one of {PREFILTERS})")
+        if not 1 <= self.prefilter_cap <= 63:
+            problems.append(f"prefilter_cap={self.prefilter_cap} (1..63)")
+        if self.median_ksize not in (0, 3, 5):
+            problems.append(f"median_ksize={self.median_ksize} (0, 3 or 5)")
+        if not 0.0 < self.z_min < self.z_max:
+            problems.append(f"z_min={self.z_min}, z_max={self.z_max} (0 < z_min < z_max)")
+        if not 0.0 < self.thin_fraction <= 1.0:
+            problems.append(f"thin_fraction={self.thin_fraction} (in (0, 1])")
+        if self.max_points < 0 or self.log_sigma <= 0 or self.uniqueness_ratio < 0:
+            problems.append("max_points, log_sigma, uniqueness_ratio must be non-negative (sigma > 0)")
+        if problems:
+            raise ParameterError("StereoConfig: " + "; ".join(problems))
+
+
+@dataclass(frozen=True)
+class StereoResult:
+    """Output of :func:`stereo_points`.
+
+    Attributes
+    ----------
+    points_C : (n, 3) ndarray
+        Measured surface points in the chaser frame {C} [m] (after thinning).
+    pixels : (n, 2) ndarray
+        Left-image (u, v) of each point [px].
+    disparity : (H, W) float32 ndarray
+        Filtered disparity map [px]; 0 where invalid.
+    valid : (H, W) bool ndarray
+        Pixels that passed every check (before thinning).
+    n_valid : int
+        ``valid.sum()``.
+    """
+
+    points_C: np.ndarray
+    pixels: np.ndarray
+    disparity: np.ndarray
+    valid: np.ndarray
+    n_valid: int
+
+    @property
+    def n_points(self) -> int:
+        """Number of returned points."""
+        return int(self.points_C.shape[0])
+
+
+def check_image(name: str, img: Any, rig: Any) -> np.ndarray:
+    """Check one grey image against the rig; raise PortError if unusable.
+
+    Parameters
+    ----------
+    name : str
+        Port name for the message (``img_left``).
+    img : (H, W) uint8 ndarray
+        8-bit grey image, H = rig.height, W = rig.width.
+    rig : StereoRig
+        Camera geometry.
+
+    Returns
+    -------
+    (H, W) uint8 ndarray
+        The image, C-contiguous.
+    """
+    if not isinstance(img, np.ndarray):
+        raise PortError(f"{name}: expected a uint8 ndarray, got {type(img).__name__}")
+    want = (int(rig.height), int(rig.width))
+    if img.shape != want:
+        raise PortError(f"{name}: image size {img.shape} (rows, cols) does not match the rig's {want}"
+                        f" ({rig.width}x{rig.height} px, 8-bit grey)")
+    if img.dtype != np.uint8:
+        raise PortError(f"{name}: image dtype {img.dtype}, expected uint8 (8-bit grey), size {img.shape}")
+    return np.ascontiguousarray(img)
+
+
+@lru_cache(maxsize=8)
+def _matcher(config: StereoConfig) -> cv2.StereoBM:
+    # One StereoBM object per configuration: creation is cheap, but caching
+    # keeps its internal buffers between images.
+    bm = cv2.StereoBM.create(config.num_disparities, config.window)
+    bm.setMinDisparity(config.min_disparity)
+    bm.setPreFilterCap(config.prefilter_cap)
+    bm.setTextureThreshold(config.texture_threshold)
+    bm.setUniquenessRatio(config.uniqueness_ratio)
+    bm.setSpeckleWindowSize(0)
+    bm.setDisp12MaxDiff(-1)  # our own LR check (below) is exact; BM's is off
+    if config.prefilter == "normalized":
+        bm.setPreFilterType(cv2.STEREO_BM_PREFILTER_NORMALIZED_RESPONSE)
+        bm.setPreFilterSize(9)
+    else:
+        # "log": the band-pass is done already, x-Sobel keeps it on the
+        # horizontal gradient, which is what the epipolar search needs.
+        bm.setPreFilterType(cv2.STEREO_BM_PREFILTER_XSOBEL)
+    return bm
+
+
+def log_filter(img: np.ndarray, sigma: float, gain: float) -> tuple[np.ndarray, np.ndarray]:
+    """Laplacian of Gaussian of a grey image, as uint8 around 128 and raw.
+
+    Returns
+    -------
+    out : (H, W) uint8 ndarray
+        ``clip(128 - gain * LoG)`` (the paper's band-pass pre-filter).
+    log : (H, W) float32 ndarray
+        The raw LoG response [grey levels / px^2].
+    """
+    blurred = cv2.GaussianBlur(img, (0, 0), sigma)
+    log = cv2.Laplacian(blurred.astype(np.float32), cv2.CV_32F, ksize=3)
+    out = np.clip(128.0 - gain * log, 0, 255).astype(np.uint8)
+    return out, log
+
+
+def disparity_map(left: np.ndarray, right: np.ndarray, config: StereoConfig) -> np.ndarray:
+    """Left-reference disparity with LR check and median filter (eqs. 1-3).
+
+    Parameters
+    ----------
+    left, right : (H, W) uint8 ndarray
+        Rectified grey images (left = reference G0).
+    config : StereoConfig
+        Matching parameters.
+
+    Returns
+    -------
+    (H, W) float32 ndarray
+        Disparity [px] (1/16 px resolution), 0 where invalid.
+    """
+    if config.prefilter == "log":
+        left_f, log = log_filter(left, config.log_sigma, config.log_gain)
+        right_f, _ = log_filter(right, config.log_sigma, config.log_gain)
+    else:
+        left_f, right_f, log = left, right, None
+    bm = _matcher(config)
+    invalid_level = (config.min_disparity - 1) * 16
+    raw = bm.compute(left_f, right_f)
+    valid = raw > invalid_level
+    disp = raw.astype(np.float32) * (1.0 / 16.0)
+
+    if config.lr_max_diff >= 0:
+        # Right-reference disparity by the flip trick: in mirrored images the
+        # right view becomes a left view with the same positive disparities.
+        raw_r = bm.compute(np.ascontiguousarray(right_f[:, ::-1]), np.ascontiguousarray(left_f[:, ::-1]))
+        raw_r = raw_r[:, ::-1]
+        disp_r = raw_r.astype(np.float32) * (1.0 / 16.0)
+        h, w = disp.shape
+        cols = np.arange(w, dtype=np.int32)[None, :]
+        ur = np.clip(np.rint(cols - disp).astype(np.int32), 0, w - 1)
+        d_r = np.take_along_axis(disp_r, ur, axis=1)
+        ok_r = np.take_along_axis(raw_r, ur, axis=1) > invalid_level
+        valid &= ok_r & (np.abs(disp - d_r) <= config.lr_max_diff)
+
+    if config.log_energy_min > 0:
+        if log is None:
+            _, log = log_filter(left, config.log_sigma, 1.0)
+        energy = cv2.blur(np.abs(log), (config.window, config.window))
+        valid &= energy >= config.log_energy_min
+    if config.dark_threshold > 0:
+        valid &= left >= config.dark_threshold
+
+    disp[~valid] = 0.0
+    if config.median_ksize:
+        # Median over the map with invalid = 0: isolated matches surrounded by
+        # failures are pulled to 0 and dropped (speckle removal).
+        med = cv2.medianBlur(disp, config.median_ksize)
+        keep = valid & (med >= max(config.min_disparity, 0) + 0.5)
+        disp = np.where(keep, med, 0.0).astype(np.float32)
+    return disp
+
+
+def reproject(u: np.ndarray, v: np.ndarray, d: np.ndarray, rig: Any) -> np.ndarray:
+    """Pinhole triangulation of left pixels with disparity into {K}.
+
+    Parameters
+    ----------
+    u, v : (n,) ndarray
+        Left-image column and row [px].
+    d : (n,) ndarray
+        Disparity u_left - u_right [px], > 0.
+    rig : StereoRig
+        fx, fy, cx, cy [px], baseline [m].
+
+    Returns
+    -------
+    (n, 3) ndarray
+        Points in the rig's optical frame {K} [m] (origin at the rig centre).
+    """
+    z = rig.fx * rig.baseline / d
+    x = (u - rig.cx) * z / rig.fx - 0.5 * rig.baseline  # left camera sits at -b/2 x_K
+    y = (v - rig.cy) * z / rig.fy
+    return np.column_stack((x, y, z))
+
+
+def _empty(shape: tuple[int, int]) -> StereoResult:
+    return StereoResult(np.zeros((0, 3)), np.zeros((0, 2)), np.zeros(shape, np.float32),
+                        np.zeros(shape, bool), 0)
+
+
+def _roi_slices(roi: Any, config: StereoConfig, shape: tuple[int, int]) -> tuple[slice, slice, slice, slice] | None:
+    # The crop keeps every column BM needs: the search runs dmax to the left
+    # of a left pixel, the flipped (right-reference) search dmax to the right.
+    h, w = shape
+    u0, v0, u1, v1 = (int(round(float(x))) for x in roi)
+    u0, u1, v0, v1 = max(u0, 0), min(u1, w), max(v0, 0), min(v1, h)
+    if u1 <= u0 or v1 <= v0:
+        return None
+    half = config.window // 2
+    dmax = config.min_disparity + config.num_disparities
+    cu0, cu1 = max(u0 - dmax - half - 1, 0), min(u1 + dmax + half + 1, w)
+    cv0, cv1 = max(v0 - half - 1, 0), min(v1 + half + 1, h)
+    return slice(cv0, cv1), slice(cu0, cu1), slice(v0, v1), slice(u0, u1)
+
+
+def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoConfig = StereoConfig(),
+                  roi: Any = None) -> StereoResult:
+    """Measured 3-D points of the target surface from a stereo pair.
+
+    Parameters
+    ----------
+    left, right : (H, W) uint8 ndarray
+        Rectified 8-bit grey images of the left (reference) and right camera.
+    rig : StereoRig
+        Rig geometry (``renderer.camera.StereoRig``): width, height, fx, fy,
+        cx, cy [px], baseline [m], D_KC (3, 3).
+    config : StereoConfig
+        Matching, filtering and thinning parameters.
+    roi : (4,) sequence of int, optional
+        Left-image region ``(u0, v0, u1, v1)`` [px], half-open, e.g. the
+        target's projection at the predicted pose; only it is matched.
+
+    Returns
+    -------
+    StereoResult
+        Points in {C}, their pixels, the disparity map and the valid mask. An
+        image without texture (black) gives zero points, not an exception.
+
+    Raises
+    ------
+    PortError
+        Wrong image size, dtype or type.
+
+    References
+    ----------
+    Terui, §2.3, eqs. (1)-(3); Fig. 5.
+    """
+    left = check_image("img_left", left, rig)
+    right = check_image("img_right", right, rig)
+    shape = left.shape
+    if roi is None:
+        disp = disparity_map(left, right, config)
+    else:
+        sl = _roi_slices(roi, config, shape)
+        if sl is None:
+            return _empty(shape)
+        rows, cols, keep_rows, keep_cols = sl
+        disp = np.zeros(shape, np.float32)
+        disp[rows, cols] = disparity_map(left[rows, cols], right[rows, cols], config)
+        inside = np.zeros(shape, bool)
+        inside[keep_rows, keep_cols] = True
+        disp[~inside] = 0.0
+
+    v, u = np.nonzero(disp > 0)
+    d = disp[v, u].astype(float)
+    p_K = reproject(u.astype(float), v.astype(float), d, rig)
+    gate = (p_K[:, 2] >= config.z_min) & (p_K[:, 2] <= config.z_max)
+    u, v, p_K = u[gate], v[gate], p_K[gate]
+    valid = np.zeros(shape, bool)
+    valid[v, u] = True
+    disp[~valid] = 0.0
+    n_valid = int(u.size)
+
+    n_keep = int(np.ceil(n_valid * config.thin_fraction))
+    if config.max_points:
+        n_keep = min(n_keep, config.max_points)
+    if n_keep < n_valid:
+        idx = np.sort(np.random.default_rng(config.seed).choice(n_valid, n_keep, replace=False))
+        u, v, p_K = u[idx], v[idx], p_K[idx]
+    points_C = p_K @ np.asarray(rig.D_KC, dtype=float)  # row form of v_C = D_KC.T v_K
+    pixels = np.column_stack((u, v)).astype(float)
+    return StereoResult(points_C, pixels, disp, valid, n_valid)

@@ -1,0 +1,146 @@
+"""ICP and Horn's absolute orientation against known transforms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from blocks.errors import ParameterError
+from blocks.estimator.front_surface import FrontSurfaceModel
+from blocks.estimator.horn import horn_absolute_orientation
+from blocks.estimator.icp import IcpConfig, icp
+from blocks.estimator.registration import register
+from blocks.frames import angle_between, dcm
+from renderer.camera import StereoRig
+from renderer.target import default_target
+
+R_DEFAULT = np.array([0.0, -18.0, 0.0])  # chaser at [0, 18, 0] in {T}, {C} = {T}: target at -18 Y_C
+
+
+def _to_C(X_T, q_TC, r_CT_C):
+    """p_C = r_CT_C + D_CT X_T (the convention under test), row form."""
+    return X_T @ dcm(q_TC) + r_CT_C  # X @ D_TC == (D_CT X)^T
+
+
+def _perturbed(rng, q, r, deg, metres):
+    axis = rng.normal(size=3)
+    dq = Rotation.from_rotvec(axis / np.linalg.norm(axis) * np.radians(deg))
+    dr = rng.normal(size=3)
+    return (Rotation.from_quat(q) * dq).as_quat(), r + dr / np.linalg.norm(dr) * metres
+
+
+def test_horn_recovers_known_transform_and_matches_kabsch():
+    rng = np.random.default_rng(1)
+    y = rng.normal(size=(40, 3))
+    R0 = Rotation.random(random_state=3).as_matrix()
+    t0 = np.array([0.3, -18.0, 2.0])
+    p = y @ R0.T + t0
+    R, t = horn_absolute_orientation(y, p)
+    np.testing.assert_allclose(R, R0, atol=1e-12)  # exact data: round-off only
+    np.testing.assert_allclose(t, t0, atol=1e-12)
+    # noisy, weighted: Horn's quaternion and scipy's Kabsch/SVD solve the same least squares
+    w = rng.uniform(0.2, 2.0, size=40)
+    pn = p + rng.normal(0.0, 0.05, p.shape)
+    R, t = horn_absolute_orientation(y, pn, w)
+    yc = y - w @ y / w.sum()
+    pc = pn - w @ pn / w.sum()
+    rot, _ = Rotation.align_vectors(pc, yc, weights=w)
+    np.testing.assert_allclose(R, rot.as_matrix(), atol=1e-10)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("variant", ["point_to_point", "point_to_plane"])
+def test_icp_exact_correspondences_recovers_transform(variant):
+    box = trimesh.creation.box(extents=(3.0, 2.5, 2.0))
+    X, face = trimesh.sample.sample_surface(box, 800, seed=2)
+    N = box.face_normals[face]
+    q_true = Rotation.from_rotvec([0.2, -0.1, 0.3]).as_quat()
+    r_true = np.array([0.4, -18.0, 0.7])
+    P = _to_C(X, q_true, r_true)
+    q0, r0 = _perturbed(np.random.default_rng(4), q_true, r_true, 2.0, 0.05)
+    cfg = IcpConfig(variant=variant, tolerance=1e-13, trim_fraction=0.0, max_iterations=200)
+    res = icp(P, X, N, q0, r0, cfg)
+    assert res.ok and res.converged, res.reason
+    assert angle_between(res.q_TC, q_true) < 1e-9
+    np.testing.assert_allclose(res.r_CT_C, r_true, atol=1e-9)
+    assert res.residual < 1e-9
+    assert res.q_TC[3] >= 0.0
+
+
+@pytest.fixture(scope="module")
+def scene():
+    rig = StereoRig()
+    model = default_target()
+    return rig, FrontSurfaceModel(model, 30000, seed=0), FrontSurfaceModel(model, 60000, seed=9)
+
+
+def _noisy_cloud(rng, truth_surface, rig, q, r, seed):
+    """Visible surface samples at the true pose, stereo-like noise and outliers."""
+    vis = truth_surface.visible(q, r, rig, 1000, seed=seed)
+    P = _to_C(vis.points_T, q, r)
+    P += rng.normal(0.0, 0.02, P.shape)
+    # depth noise along the line of sight (the stereo error, ~0.04 m median at 18 m)
+    los = P / np.linalg.norm(P, axis=1)[:, None]
+    P += los * rng.normal(0.0, 0.06, (len(P), 1))
+    n_out = len(P) // 20
+    P[:n_out] += rng.normal(0.0, 1.5, (n_out, 3))  # mismatches sprayed around
+    return P
+
+
+@pytest.mark.parametrize("variant,passes", [("point_to_plane", 1), ("point_to_plane", 2), ("point_to_point", 2)])
+def test_icp_converges_from_10deg_half_metre(scene, variant, passes):
+    rig, surface, truth = scene
+    rng = np.random.default_rng(11)
+    # point-to-point creeps along flat faces: it needs a finer T_E to get there
+    cfg = IcpConfig(variant=variant) if variant == "point_to_plane" else \
+        IcpConfig(variant=variant, tolerance=1e-5, max_iterations=100)
+    rot_err, pos_err = [], []
+    for k in range(20):
+        q_true = Rotation.from_rotvec(rng.normal(size=3) * 0.25).as_quat()
+        r_true = R_DEFAULT + rng.normal(size=3) * 0.5
+        P = _noisy_cloud(rng, truth, rig, q_true, r_true, seed=k)
+        q0, r0 = _perturbed(rng, q_true, r_true, 10.0, 0.5)
+        res, front = register(P, surface, rig, q0, r0, cfg, passes=passes)
+        assert res.ok, res.reason
+        assert front.n_points == 1000
+        rot_err.append(np.degrees(angle_between(res.q_TC, q_true)))
+        pos_err.append(np.linalg.norm(res.r_CT_C - r_true))
+    # the brief's bounds: median <= 1 deg and <= 0.1 m over 20 poses
+    assert np.median(rot_err) <= 1.0, rot_err
+    assert np.median(pos_err) <= 0.1, pos_err
+
+
+def test_icp_too_few_or_empty_points_fail_gracefully():
+    X = np.random.default_rng(0).normal(size=(100, 3))
+    q, r = np.array([0.0, 0.0, 0.0, 1.0]), R_DEFAULT
+    for P in (np.zeros((0, 3)), np.array([]), X[:5] + r, np.full((20, 3), np.nan)):
+        res = icp(P, X, None, q, r, IcpConfig(variant="point_to_point"))
+        assert not res.ok and not res.converged
+        assert "too few measured points" in res.reason
+        np.testing.assert_allclose(res.r_CT_C, r)  # the initial pose comes back
+    res = icp(X + r, X[:3], None, q, r, IcpConfig(variant="point_to_point"))
+    assert not res.ok and "too few model points" in res.reason
+    res = icp(X + r, X, None, q, r, IcpConfig(variant="point_to_plane"))
+    assert not res.ok and "normals" in res.reason
+    line = np.outer(np.linspace(0, 1, 50), [1.0, 0.0, 0.0]) + r
+    res = icp(line, X, None, q, r, IcpConfig(variant="point_to_point"))
+    assert not res.ok and "degenerate" in res.reason
+
+
+def test_icp_divergence_guard():
+    box = trimesh.creation.box(extents=(3.0, 2.5, 2.0))
+    X, face = trimesh.sample.sample_surface(box, 500, seed=1)
+    q_true = Rotation.from_rotvec([0.0, 0.0, 0.2]).as_quat()
+    P = _to_C(X, q_true, R_DEFAULT)
+    q0 = np.array([0.0, 0.0, 0.0, 1.0])
+    # the true answer is 11.5 deg away; a 5 deg guard must call it a divergence
+    res = icp(P, X, box.face_normals[face], q0, R_DEFAULT, IcpConfig(max_rotation_deg=5.0, max_translation=0.5))
+    assert not res.ok and "diverged" in res.reason
+    np.testing.assert_allclose(res.q_TC, q0)
+
+
+def test_icp_config_validation_lists_problems():
+    with pytest.raises(ParameterError, match="variant.*trim_fraction"):
+        IcpConfig(variant="plane", trim_fraction=1.5)
