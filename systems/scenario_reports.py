@@ -1,1 +1,68 @@
 """Reports of the shipped systems (registered with :mod:`systems.reports`)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from systems.reports import register
+
+
+def vector(samples: np.ndarray, name: str, n: int = 3) -> np.ndarray:
+    """Columns ``name[1..n]`` of a result as an ``(N, n)`` array."""
+    return np.column_stack([samples[f"{name}[{i}]"] for i in range(1, n + 1)])
+
+
+def write_summary(out_dir: Path, title: str, rows: dict) -> None:
+    """``summary.txt`` (aligned, human) and ``summary.json`` (machine) in ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    width = max(len(k) for k in rows)
+    lines = [title, "=" * len(title)] + [f"{k:<{width}}  {_fmt(v)}" for k, v in rows.items()]
+    (out_dir / "summary.txt").write_text("\n".join(lines) + "\n")
+    (out_dir / "summary.json").write_text(json.dumps(rows, indent=2, default=float) + "\n")
+    print("\n".join(lines))
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return str(v)
+
+
+def figure():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+@register("free_drift")
+def free_drift_report(structure, result, out_dir: Path) -> None:
+    s = result.samples
+    t, r = s["time"], vector(s, "dynamics.r_TC_H")
+    plt = figure()
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    for i, axis in enumerate("XYZ"):
+        ax1.plot(t, r[:, i], label=f"{axis}_H")
+    ax1.set_xlabel("time [s]"), ax1.set_ylabel("r_TC_H [m]"), ax1.legend(), ax1.grid(True)
+    ax1.set_title("chaser relative to target, Hill frame")
+    ax2.plot(r[:, 1], r[:, 0]), ax2.plot(r[0, 1], r[0, 0], "go", label="release")
+    ax2.set_xlabel("Y_H along-track [m]"), ax2.set_ylabel("X_H radial [m]"), ax2.grid(True), ax2.legend()
+    ax2.set_title("path in the orbit plane")
+    fig.tight_layout()
+    fig.savefig(out_dir / "free_drift.png", dpi=110)
+    plt.close(fig)
+    write_summary(out_dir, "free drift", {
+        "simulated [s]": float(t[-1]),
+        "r_TC_H at start [m]": r[0].tolist(),
+        "r_TC_H at end [m]": r[-1].tolist(),
+        "drift |r(end) - r(0)| [m]": float(np.linalg.norm(r[-1] - r[0])),
+        "wall time [s]": result.wall_time,
+        "real-time factor": result.real_time_factor,
+    })

@@ -34,12 +34,16 @@ class Component:
         Communication step of this instance [s]; ``None`` means the base step.
     params : dict
         Start values of parameters (and inputs), by FMI variable name.
+    notes : dict
+        Why a value was chosen, by variable name: written as an XML comment
+        beside the parameter in the ``.ssd`` (the scenario's documentation).
     """
 
     name: str
     fmu: Path
     step: float | None = None
     params: dict[str, Any] = field(default_factory=dict)
+    notes: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

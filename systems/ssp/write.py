@@ -88,6 +88,9 @@ def _component(parent, structure: SystemStructure, comp: Component, source: str)
         pset = etree.SubElement(pvals, q("ssv:ParameterSet"), version="1.0", name=f"{comp.name}_parameters")
         params = etree.SubElement(pset, q("ssv:Parameters"))
         for name, value in comp.params.items():
+            note = comp.notes.get(name) or (comp.notes.get(name[:-3]) if name.endswith("[1]") else None)
+            if note:
+                params.append(etree.Comment(f" {note.replace('--', '- -')} "))
             p = etree.SubElement(params, q("ssv:Parameter"), name=name)
             kind = _type_of(fmi_vars, name, value)
             etree.SubElement(p, q(f"ssv:{kind}"), value=_literal(value, kind))
