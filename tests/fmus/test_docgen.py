@@ -1,0 +1,13 @@
+"""The per-FMU docs pages are current with the block declarations."""
+
+from __future__ import annotations
+
+from fmus.docgen import DOCS, fmu_classes, page
+
+
+def test_every_fmu_page_is_current():
+    pages = fmu_classes()
+    for script, cls in pages:
+        path = DOCS / f"{cls.__name__}.md"
+        assert path.is_file(), f"{path} missing: run python -m fmus.docgen"
+        assert path.read_text() == page(script, cls), f"{path} is stale: run python -m fmus.docgen"
