@@ -1,9 +1,10 @@
 """Observers watch a run; they never change it (libcosim's observer concept).
 
 The master calls ``on_start(columns, t0, t_stop)`` once, ``on_sample(t, row)``
-at every output interval, ``on_progress(t)`` now and then, and
-``on_finish(ok, message)`` exactly once, also when the run fails, so what was
-recorded before a failure is on disk.
+at every output interval, ``on_step(component, t_end, slave)`` after each
+component step (to read values that are not recorded, e.g. image strings),
+``on_progress(t)`` now and then, and ``on_finish(ok, message)`` exactly once,
+also when the run fails, so what was recorded before a failure is on disk.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ class Observer:
     def on_start(self, columns: list[str], t0: float, t_stop: float) -> None: ...
 
     def on_sample(self, t: float, row: list[Any]) -> None: ...
+
+    def on_step(self, component: str, t_end: float, slave: Any) -> None: ...
 
     def on_progress(self, t: float) -> None: ...
 

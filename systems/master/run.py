@@ -42,8 +42,8 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 class Manipulator:
     """Edits what crosses the connections (fault injection); base keeps everything."""
 
-    def keep_publish(self, component: str, t: float) -> bool:
-        """False drops the outputs ``component`` produced by its step ending at ``t``."""
+    def keep_publish(self, component: str, t_start: float, t_end: float) -> bool:
+        """False drops the outputs ``component`` produced by its step ``[t_start, t_end]``."""
         return True
 
 
@@ -107,6 +107,7 @@ def simulate_system(structure: SystemStructure, stop_time: float | None = None, 
     csv_path = Path(out_dir) / "results.csv" if out_dir is not None else None
     watchers = [memory, *observers] + ([CsvWriter(csv_path)] if csv_path else []) + ([ProgressBar(structure.name)] if progress else [])
     manipulators = list(manipulators)
+    step_watchers = [w for w in watchers if type(w).on_step is not Observer.on_step]
     wall0 = time.perf_counter()
     with open_slaves(structure.components) as slaves:
         transfers = Transfers(slaves, structure.connections)
@@ -131,7 +132,9 @@ def simulate_system(structure: SystemStructure, stop_time: float | None = None, 
                     transfers.feed(name)
                     slaves[name].do_step(t, h)
                     values = transfers.read_outputs(name)
-                    if all(m.keep_publish(name, t + h) for m in manipulators):
+                    for w in step_watchers:
+                        w.on_step(name, t + h, slaves[name])
+                    if all(m.keep_publish(name, t, t + h) for m in manipulators):
                         if algorithm == "jacobi":
                             pending.append((name, values))
                         else:

@@ -131,11 +131,23 @@ def test_unknown_variable_in_connection(ramp_fmu):
 
 def test_manipulator_drops_a_publish(ramp_fmu):
     class DropSlowFirst(Manipulator):
-        def keep_publish(self, component, t):
-            return not (component == "slow" and t < 0.6)
+        def keep_publish(self, component, t_start, t_end):
+            return not (component == "slow" and t_end < 0.6)
 
     r = simulate_system(two_rate(ramp_fmu), 1.0, manipulators=[DropSlowFirst()])
     t = r.samples["time"]
     # fast never saw slow's first output (10): it kept the initial 0 until slow's second step published 20
     x = col(r, "fast.x_out")
     assert set(np.unique(x[t <= 0.6])) == {0.0} and x[-1] == 20.0
+
+
+def test_blackout_and_random_drops(ramp_fmu):
+    from systems.faults import Blackout, RandomDrops
+
+    blackout, drops = Blackout("slow", 0.5, 1.5), RandomDrops("fast", 0.5, seed=3)
+    r = simulate_system(two_rate(ramp_fmu), 2.0, manipulators=[blackout, drops])
+    assert blackout.dropped == [0.5, 1.0]  # slow's steps starting at 0.5 and 1.0 s
+    assert 4 <= len(drops.dropped) <= 16   # ~half of fast's 20 steps (seeded)
+    t, fast_x = r.samples["time"], col(r, "fast.x_out")
+    # during the blackout fast keeps seeing slow's first output (10)
+    assert np.all(fast_x[(t > 0.6) & (t < 1.55)] == 10.0)
