@@ -1,0 +1,70 @@
+"""Load the numba kernels with a persistent on-disk cache.
+
+numba's trap (MEASUREMENTS.md): the first stereo pair costs ~9 s of JIT
+compilation with a cold cache, ~0.3 s with a warm one. numba keys its cache on
+the source file's path and time stamp, and an FMU's sources live in a fresh
+temporary folder on every run, so a plain ``cache=True`` is always cold there.
+Hence: :mod:`renderer.kernels` is copied (once per content hash) to
+``$RPO_CACHE_DIR`` (default ``~/.cache/rpo-cosim``) ``/kernels/`` and imported
+from that stable path, with ``NUMBA_CACHE_DIR`` pointing at
+``$RPO_CACHE_DIR/numba`` unless the user set it. ``OMP_WAIT_POLICY=PASSIVE``
+stops idle OpenMP workers from spinning against the rest of the simulation.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+from pathlib import Path
+from types import ModuleType
+
+_KERNELS_SRC = Path(__file__).with_name("kernels.py")
+_loaded: ModuleType | None = None
+
+
+def cache_dir() -> Path:
+    """The persistent user cache folder of rpo-cosim."""
+    return Path(os.environ.get("RPO_CACHE_DIR", Path.home() / ".cache" / "rpo-cosim"))
+
+
+def _configure_numba() -> None:
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_dir() / "numba"))
+    if "numba" in sys.modules:  # imported earlier by someone else: make it re-read the cache dir
+        from numba.core import config
+        config.reload_config()
+
+
+def kernels() -> ModuleType:
+    """The compiled kernel module (imported once per process)."""
+    global _loaded
+    if _loaded is not None:
+        return _loaded
+    _configure_numba()
+    src = _KERNELS_SRC.read_bytes()
+    digest = hashlib.sha256(src).hexdigest()[:16]
+    name = f"rpo_renderer_kernels_{digest}"
+    if name in sys.modules:  # another FMU in this interpreter loaded the same kernels
+        _loaded = sys.modules[name]
+        return _loaded
+    folder = cache_dir() / "kernels"
+    target = folder / f"{name}.py"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not target.is_file() or target.read_bytes() != src:
+            # write atomically: two FMUs may start at once
+            fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(src)
+            os.replace(tmp, target)
+    except OSError:
+        target = _KERNELS_SRC  # read-only home: fall back (cache may then be cold)
+    spec = importlib.util.spec_from_file_location(name, target)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    _loaded = module
+    return module

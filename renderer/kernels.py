@@ -1,0 +1,291 @@
+"""numba kernels of the renderer: rasteriser, shadow lookup, shading, noise.
+
+Self-contained on purpose (imports only ``math``, ``numpy`` and ``numba``):
+:mod:`renderer._jit` copies this file to a stable path in the user cache and
+imports it from there, so numba's on-disk cache survives FMU extraction to a
+fresh temporary folder on every run (numba keys its cache on the source path).
+
+Written by hand because no pip-installable CPU rasteriser exists that needs no
+system OpenGL; see ``docs/renderer.md`` for the comparison with embree rays.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_GOLD = np.uint64(0x9E3779B97F4A7C15)
+_PX = np.uint64(0x8CB92BA72F3D8DD7)
+_PY = np.uint64(0xD6E8FEB86659FD93)
+_PZ = np.uint64(0xCA5A826395121157)
+_INV53 = 1.0 / 9007199254740992.0
+_OFFSET = 1 << 20  # keeps lattice coordinates positive before the unsigned hash
+
+
+@njit(cache=True, inline="always")
+def _mix(x):
+    # splitmix64 finaliser: a good 64-bit hash in 3 multiplies
+    x = (x ^ (x >> np.uint64(30))) * _M1
+    x = (x ^ (x >> np.uint64(27))) * _M2
+    return x ^ (x >> np.uint64(31))
+
+
+@njit(cache=True, inline="always")
+def _uniform(h):
+    return float(h >> np.uint64(11)) * _INV53
+
+
+@njit(cache=True, inline="always")
+def _corner(hx, hy, hz, salt):
+    # one-multiply finaliser: enough decorrelation for a texture, 3x cheaper than splitmix
+    h = (hx ^ hy ^ hz ^ salt) * _M1
+    h ^= h >> np.uint64(31)
+    h *= _M2
+    return 2.0 * _uniform(h) - 1.0
+
+
+@njit(cache=True)
+def value_noise(x, y, z, salt):
+    """Value noise in [-1, 1] and its gradient at ``(x, y, z)``.
+
+    Trilinear over a hashed lattice with smoothstep weights; analytic
+    gradient after Quilez's expansion (one evaluation gives both).
+    """
+    fx0, fy0, fz0 = math.floor(x), math.floor(y), math.floor(z)
+    ix, iy, iz = int(fx0) + _OFFSET, int(fy0) + _OFFSET, int(fz0) + _OFFSET
+    fx, fy, fz = x - fx0, y - fy0, z - fz0
+    u = fx * fx * (3.0 - 2.0 * fx)
+    v = fy * fy * (3.0 - 2.0 * fy)
+    w = fz * fz * (3.0 - 2.0 * fz)
+    du = 6.0 * fx * (1.0 - fx)
+    dv = 6.0 * fy * (1.0 - fy)
+    dw = 6.0 * fz * (1.0 - fz)
+    x0, x1 = np.uint64(ix) * _PX, np.uint64(ix + 1) * _PX
+    y0, y1 = np.uint64(iy) * _PY, np.uint64(iy + 1) * _PY
+    z0, z1 = np.uint64(iz) * _PZ, np.uint64(iz + 1) * _PZ
+    a = _corner(x0, y0, z0, salt)
+    b = _corner(x1, y0, z0, salt)
+    c = _corner(x0, y1, z0, salt)
+    d = _corner(x1, y1, z0, salt)
+    e = _corner(x0, y0, z1, salt)
+    f = _corner(x1, y0, z1, salt)
+    g = _corner(x0, y1, z1, salt)
+    h = _corner(x1, y1, z1, salt)
+    k1, k2, k3 = b - a, c - a, e - a
+    k4 = a - b - c + d
+    k5 = a - c - e + g
+    k6 = a - b - e + f
+    k7 = -a + b + c - d + e - f - g + h
+    val = a + k1 * u + k2 * v + k3 * w + k4 * u * v + k5 * v * w + k6 * w * u + k7 * u * v * w
+    gx = du * (k1 + k4 * v + k6 * w + k7 * v * w)
+    gy = dv * (k2 + k5 * w + k4 * u + k7 * w * u)
+    gz = dw * (k3 + k6 * u + k5 * v + k7 * u * v)
+    return val, gx, gy, gz
+
+
+@njit(cache=True)
+def fbm(x, y, z, freq, octaves, salt):
+    """Fractal sum of :func:`value_noise`; gradient in units of 1/``freq``."""
+    val = 0.0
+    gx = gy = gz = 0.0
+    amp, f = 1.0, freq
+    for o in range(octaves):
+        n, nx, ny, nz = value_noise(x * f, y * f, z * f, salt + np.uint64(o))
+        val += amp * n
+        s = amp * f / freq
+        gx += s * nx
+        gy += s * ny
+        gz += s * nz
+        amp *= 0.5
+        f *= 2.0
+    return val, gx, gy, gz
+
+
+@njit(parallel=True, cache=True)
+def rasterise(sx, sy, q, ok, faces, qbuf, fbuf, n_bands):
+    """Z-buffer rasteriser: keep the largest interpolated ``q`` per pixel.
+
+    Parameters
+    ----------
+    sx, sy : (V,) float64
+        Vertex positions in pixel units (column, row); pixel ``[r, c]`` is
+        sampled at ``(c, r)`` exactly.
+    q : (V,) float64
+        Attribute interpolated linearly in screen space, larger = nearer
+        (``1/z`` for a perspective camera, height toward the sun for the
+        orthographic shadow map).
+    ok : (F,) bool
+        Faces to draw (perspective: all vertices in front of the near plane).
+    faces : (F, 3) int32
+    qbuf : (H, W) float64, out
+        ``-inf`` where nothing was drawn.
+    fbuf : (H, W) int32, out
+        Face index, ``-1`` where nothing was drawn.
+    n_bands : int
+        Row bands rasterised in parallel (no write races: one band per thread).
+    """
+    H, W = qbuf.shape
+    F = faces.shape[0]
+    for band in prange(n_bands):
+        r0 = band * H // n_bands
+        r1 = (band + 1) * H // n_bands
+        for r in range(r0, r1):
+            for c in range(W):
+                qbuf[r, c] = -np.inf
+                fbuf[r, c] = -1
+        for f in range(F):
+            if not ok[f]:
+                continue
+            i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
+            x0, y0, x1, y1, x2, y2 = sx[i0], sy[i0], sx[i1], sy[i1], sx[i2], sy[i2]
+            ymin = max(r0, int(math.ceil(min(y0, y1, y2))))
+            ymax = min(r1 - 1, int(math.floor(max(y0, y1, y2))))
+            if ymin > ymax:
+                continue
+            xmin = max(0, int(math.ceil(min(x0, x1, x2))))
+            xmax = min(W - 1, int(math.floor(max(x0, x1, x2))))
+            if xmin > xmax:
+                continue
+            area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+            if abs(area) < 1e-12:
+                continue
+            inv = 1.0 / area
+            q0, q1, q2 = q[i0], q[i1], q[i2]
+            for yy in range(ymin, ymax + 1):
+                py = float(yy)
+                for xx in range(xmin, xmax + 1):
+                    px = float(xx)
+                    w0 = ((x1 - px) * (y2 - py) - (x2 - px) * (y1 - py)) * inv
+                    w1 = ((x2 - px) * (y0 - py) - (x0 - px) * (y2 - py)) * inv
+                    w2 = 1.0 - w0 - w1
+                    if w0 >= 0.0 and w1 >= 0.0 and w2 >= 0.0:
+                        qq = w0 * q0 + w1 * q1 + w2 * q2
+                        if qq > qbuf[yy, xx]:
+                            qbuf[yy, xx] = qq
+                            fbuf[yy, xx] = f
+
+
+@njit(parallel=True, cache=True)
+def shadow_lookup(depth, fbuf, R_Tcam, o_T, intr, smap, L_T, s_par, lit):
+    """Sun visibility per pixel from an orthographic shadow map (2x2 PCF).
+
+    ``depth``/``fbuf`` are the view's G-buffer; ``R_Tcam`` (3, 3) and
+    ``o_T`` (3,) map camera coordinates to {T}; ``intr`` = (fx, fy, cx, cy);
+    ``L_T`` (3, 3) rows = light axes a, b, s (s toward the sun) in {T};
+    ``s_par`` = (radius, texels per metre, bias [m]). Writes ``lit`` in [0, 1].
+    """
+    H, W = depth.shape
+    N = smap.shape[0]
+    fx, fy, cx, cy = intr[0], intr[1], intr[2], intr[3]
+    rad, tpm, bias = s_par[0], s_par[1], s_par[2]
+    for r in prange(H):
+        for c in range(W):
+            if fbuf[r, c] < 0:
+                lit[r, c] = 0.0
+                continue
+            z = depth[r, c]
+            xc, yc = (c - cx) * z / fx, (r - cy) * z / fy
+            p0 = R_Tcam[0, 0] * xc + R_Tcam[0, 1] * yc + R_Tcam[0, 2] * z + o_T[0]
+            p1 = R_Tcam[1, 0] * xc + R_Tcam[1, 1] * yc + R_Tcam[1, 2] * z + o_T[1]
+            p2 = R_Tcam[2, 0] * xc + R_Tcam[2, 1] * yc + R_Tcam[2, 2] * z + o_T[2]
+            sa = (L_T[0, 0] * p0 + L_T[0, 1] * p1 + L_T[0, 2] * p2 + rad) * tpm - 0.5
+            sb = (L_T[1, 0] * p0 + L_T[1, 1] * p1 + L_T[1, 2] * p2 + rad) * tpm - 0.5
+            hs = L_T[2, 0] * p0 + L_T[2, 1] * p1 + L_T[2, 2] * p2
+            ja, jb = int(math.floor(sa)), int(math.floor(sb))
+            acc = 0.0
+            for di in range(2):
+                for dj in range(2):
+                    ii, jj = min(max(jb + di, 0), N - 1), min(max(ja + dj, 0), N - 1)
+                    if hs + bias >= smap[ii, jj]:
+                        acc += 0.25
+            lit[r, c] = acc
+
+
+@njit(parallel=True, cache=True, fastmath=True)
+def shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, sun_T, ambient, out):
+    """Relative radiance per pixel (MLI look), fixed-to-surface texture in {T}.
+
+    Diffuse (albedo mottled by fBm of the {T} point) under sun and a uniform
+    weak Earth-albedo term, plus a Phong lobe on a wrinkled normal (gradient
+    of fBm), both in {T}; ``lit`` gates the sun terms (self-shadowing).
+    ``table`` rows are :data:`renderer.materials.TABLE`. ``out`` (H, W)
+    float32, 0 on the background.
+    """
+    H, W = depth.shape
+    fx, fy, cx, cy = intr[0], intr[1], intr[2], intr[3]
+    s0, s1, s2 = sun_T[0], sun_T[1], sun_T[2]
+    for r in prange(H):
+        for c in range(W):
+            f = fbuf[r, c]
+            if f < 0:
+                out[r, c] = 0.0
+                continue
+            z = depth[r, c]
+            xc, yc = (c - cx) * z / fx, (r - cy) * z / fy
+            p0 = R_Tcam[0, 0] * xc + R_Tcam[0, 1] * yc + R_Tcam[0, 2] * z + o_T[0]
+            p1 = R_Tcam[1, 0] * xc + R_Tcam[1, 1] * yc + R_Tcam[1, 2] * z + o_T[1]
+            p2 = R_Tcam[2, 0] * xc + R_Tcam[2, 1] * yc + R_Tcam[2, 2] * z + o_T[2]
+            v0, v1, v2 = o_T[0] - p0, o_T[1] - p1, o_T[2] - p2
+            vn = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+            v0, v1, v2 = v0 / vn, v1 / vn, v2 / vn
+            n0, n1, n2 = face_n[f, 0], face_n[f, 1], face_n[f, 2]
+            if n0 * v0 + n1 * v1 + n2 * v2 < 0.0:  # seen from the back (open meshes): two-sided
+                n0, n1, n2 = -n0, -n1, -n2
+            m = face_mat[f]
+            albedo, ks, shin, wrinkle, mottle, freq = (table[m, 0], table[m, 1], table[m, 2],
+                                                       table[m, 3], table[m, 4], table[m, 5])
+            # wrinkles: tilt the normal by the tangential part of an fBm gradient
+            # one fBm serves both: its gradient wrinkles the normal, its value mottles the albedo
+            a, g0, g1, g2 = fbm(p0, p1, p2, freq, 3, np.uint64(m * 16 + 1))
+            gn = g0 * n0 + g1 * n1 + g2 * n2
+            m0 = n0 - wrinkle * (g0 - gn * n0)
+            m1 = n1 - wrinkle * (g1 - gn * n1)
+            m2 = n2 - wrinkle * (g2 - gn * n2)
+            mn = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+            m0, m1, m2 = m0 / mn, m1 / mn, m2 / mn
+            alb = albedo * max(0.0, 1.0 + mottle * a)
+            if m == 1:  # solar cells: bright cell gaps every 0.25 m in the paddle plane
+                gx, gz = p0 * 4.0, p2 * 4.0
+                if gx - math.floor(gx) < 0.08 or gz - math.floor(gz) < 0.08:
+                    alb = 0.55
+            ndl_geo = n0 * s0 + n1 * s1 + n2 * s2
+            ndl = m0 * s0 + m1 * s1 + m2 * s2
+            sun = lit[r, c] if ndl_geo > 0.0 else 0.0
+            rad = alb * (ambient + sun * max(ndl, 0.0))
+            if ndl > 0.0 and sun > 0.0:
+                r0 = 2.0 * ndl * m0 - s0
+                r1 = 2.0 * ndl * m1 - s1
+                r2 = 2.0 * ndl * m2 - s2
+                rv = r0 * v0 + r1 * v1 + r2 * v2
+                if rv > 0.0:
+                    rad += sun * ks * rv ** shin
+            out[r, c] = rad
+
+
+@njit(parallel=True, cache=True, fastmath=True)
+def expose(radiance, gain, sigma, seed, frame, cam, img):
+    """Sensor: ``DN = gain * radiance + N(0, sigma)``, rounded, clipped to 8 bit.
+
+    The read noise is counter-based (splitmix64 hash of seed, frame, camera
+    and pixel index), so every image is a pure function of its inputs,
+    whatever the thread count. The Gaussian is approximated by the sum of
+    four 16-bit uniforms of one hash (Irwin-Hall, unit variance after
+    scaling, tails cut at 3.46 sigma): 4x cheaper than Box-Muller.
+    """
+    H, W = radiance.shape
+    key = np.uint64(seed) * _GOLD ^ np.uint64(frame) * _PX ^ np.uint64(cam) * _PY
+    for r in prange(H):
+        for c in range(W):
+            x = gain * radiance[r, c]
+            if sigma > 0.0:
+                h = _mix(key ^ np.uint64(r * W + c) * _PZ)
+                acc = 0.0
+                for _ in range(4):
+                    acc += float(h & np.uint64(0xFFFF))
+                    h >>= np.uint64(16)
+                # sum of 4 U(0, 1): mean 2, variance 1/3
+                x += sigma * 1.7320508075688772 * (acc * (1.0 / 65535.0) - 2.0)
+            x = math.floor(x + 0.5)
+            img[r, c] = np.uint8(min(max(x, 0.0), 255.0))

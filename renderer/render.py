@@ -1,0 +1,133 @@
+"""The stereo renderer: pose and sun in, two 8-bit images, depth and mask out.
+
+Pipeline per frame: sun direction into {T}; per camera a G-buffer from the
+geometry back end (``raster``: numba z-buffer + shadow map, the default;
+``rays``: embree), then the shared numba MLI shader and the sensor model
+(exposure, seeded read noise, 8-bit quantisation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from blocks.errors import PortError
+from blocks.frames import dcm
+from renderer._jit import kernels
+from renderer.camera import D_KC, StereoRig
+from renderer.lighting import Lighting, Sensor, sun_in_T
+from renderer.materials import TABLE
+from renderer.target import TargetModel, default_target
+
+BACKENDS = ("raster", "rays")
+
+
+@dataclass
+class StereoFrame:
+    """One rendered stereo pair.
+
+    Attributes
+    ----------
+    left, right : (H, W) uint8 ndarray
+        Grey images of the left and right cameras.
+    depth : (H, W) float64 ndarray
+        Ground-truth depth along the optical axis of the left camera [m],
+        ``inf`` on the background.
+    mask, mask_right : (H, W) bool ndarray
+        Target pixels of the left / right image.
+    in_fov : bool
+        The target covers at least one pixel in both images.
+    """
+
+    left: np.ndarray
+    right: np.ndarray
+    depth: np.ndarray
+    mask: np.ndarray
+    mask_right: np.ndarray
+
+    @property
+    def in_fov(self) -> bool:
+        return bool(self.mask.any() and self.mask_right.any())
+
+
+def camera_pose(rig: StereoRig, r_CT_C: np.ndarray, q_TC: np.ndarray, cam: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(R_camT, t_cam)`` with ``p_cam = R_camT p_T + t_cam`` for camera ``cam``.
+
+    ``cam`` 0 = left (at ``-b/2 x_K``), 1 = right. ``p_C = r_CT_C + D_CT p_T``,
+    ``p_K = D_KC p_C``, ``p_cam = p_K - centre_K``.
+    """
+    centre_K = rig.left_centre_K if cam == 0 else rig.right_centre_K
+    R = D_KC @ dcm(q_TC).T
+    return R, D_KC @ np.asarray(r_CT_C, dtype=float) - centre_K
+
+
+class Renderer:
+    """CPU stereo renderer of a :class:`TargetModel`.
+
+    Parameters
+    ----------
+    target : TargetModel, optional
+        Default: :func:`renderer.target.default_target`.
+    rig : StereoRig
+    sensor : Sensor
+    lighting : Lighting
+    backend : {"raster", "rays"}
+    """
+
+    def __init__(self, target: TargetModel | None = None, rig: StereoRig = StereoRig(),
+                 sensor: Sensor = Sensor(), lighting: Lighting = Lighting(), backend: str = "raster"):
+        if backend not in BACKENDS:
+            raise ValueError(f"Renderer: backend must be one of {BACKENDS}, got {backend!r}")
+        self.target = target if target is not None else default_target()
+        self.rig, self.sensor, self.lighting = rig, sensor, lighting
+        self.k = kernels()
+        if backend == "raster":
+            from renderer.raster import RasterBackend
+            self.backend = RasterBackend(self.target, rig, lighting)
+        else:
+            from renderer.rays import RayBackend
+            self.backend = RayBackend(self.target, rig, lighting)
+        self._intr = np.array([rig.fx, rig.fy, rig.cx, rig.cy])
+        self._rad = np.empty((rig.height, rig.width), np.float32)
+
+    def render(self, r_CT_C: np.ndarray, q_TC: np.ndarray, sun_C: np.ndarray, frame: int = 0) -> StereoFrame:
+        """Render the pair for one relative pose.
+
+        Parameters
+        ----------
+        r_CT_C : (3,) ndarray
+            Chaser -> target position in {C} [m].
+        q_TC : (4,) ndarray
+            Attitude of {T} relative to {C} (``D_TC``), scalar-last.
+        sun_C : (3,) ndarray
+            Direction toward the Sun in {C}.
+        frame : int
+            Frame index: selects the read-noise stream with ``sensor.seed``.
+
+        Returns
+        -------
+        StereoFrame
+        """
+        r = np.asarray(r_CT_C, dtype=float)
+        q = np.asarray(q_TC, dtype=float)
+        if r.shape != (3,) or not np.all(np.isfinite(r)):
+            raise PortError(f"r_CT_C: expected 3 finite values, got {r.tolist()}")
+        if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
+            raise PortError(f"q_TC: expected a non-zero finite quaternion, got {q.tolist()}")
+        sun_T = sun_in_T(sun_C, q)
+        self.backend.prepare(sun_T)
+        out = []
+        for cam in (0, 1):
+            R, t = camera_pose(self.rig, r, q, cam)
+            depth, fbuf, lit = self.backend.view(R, t)
+            img = np.empty(depth.shape, np.uint8)
+            R_Tcam = np.ascontiguousarray(R.T)
+            self.k.shade(np.where(fbuf >= 0, depth, 0.0), fbuf, lit, R_Tcam, -R_Tcam @ t, self._intr,
+                         self.target.face_normals, self.target.face_material, TABLE, sun_T,
+                         self.lighting.earth_albedo, self._rad)
+            s = self.sensor
+            self.k.expose(self._rad, s.gain, s.read_noise, int(s.seed), int(frame), cam, img)
+            out.append((img, depth, fbuf >= 0))
+        (left, depth, mask), (right, _, mask_r) = out
+        return StereoFrame(left, right, depth, mask, mask_r)
