@@ -67,20 +67,21 @@ SPEC = BlockSpec(
         Param("I_C", "kg m2", 3, [0.040, 0.035, 0.045], "chaser principal moments of inertia I, eq. 10",
               positive=True),
         # Position gains: double pole at -0.1 1/s in the linear region (2 % settling
-        # ~58 s); alpha_p m = 72 mN stays under the 100 mN thruster with margin
+        # ~58 s); alpha_p m = 43 mN stays under the 50 mN thruster, leaving 14 %
         # for the feedforward; see docs/control-design.md.
         Param("k_p", "1/s", 1, 0.05, "position sliding-surface slope k_p, eq. 7", positive=True),
-        Param("alpha_p", "m/s2", 1, 0.02, "position reaching gain alpha_p, eq. 6", positive=True),
-        Param("eps_p", "m/s", 1, 0.1, "position boundary layer eps_p, eq. 6", positive=True),
+        Param("alpha_p", "m/s2", 1, 0.012, "position reaching gain alpha_p, eq. 6", positive=True),
+        Param("eps_p", "m/s", 1, 0.06, "position boundary layer eps_p, eq. 6", positive=True),
         # Attitude gains: double pole at -0.3 1/s (settling ~19 s); alpha_a max(I)
         # = 3.6 mN m stays under the 5 mN m wheel torque.
         Param("k_a1", "rad/s", 1, 0.3, "LOS-error slope k_a1, eq. 11", positive=True),
         Param("k_a2", "rad/s", 1, 0.3, "roll (about LOS) slope k_a2, eq. 11", positive=True),
         Param("alpha_a", "rad/s2", 1, 0.08, "attitude reaching gain alpha_a, eq. 10", positive=True),
         Param("eps_a", "rad/s", 1, 0.1333, "attitude boundary layer eps_a, eq. 10", positive=True),
-        # Six one-sided cold-gas thrusters of the micro-satellite class (10-100 mN).
-        Param("thr_F_max", "N", 1, 0.1, "maximum force of each of the six thrusters", positive=True),
-        # 0: ideal proportional throttling. A real valve: ~1e-4 N s (1 ms at 0.1 N).
+        # Six one-sided cold-gas thrusters of the micro-satellite class (10-100 mN);
+        # the same 50 mN per axis as the dynamics block's thrust_max.
+        Param("thr_F_max", "N", 1, 0.05, "maximum force of each of the six thrusters", positive=True),
+        # 0: ideal proportional throttling. A real valve: ~5e-5 N s (1 ms at 50 mN).
         Param("thr_min_impulse", "N s", 1, 0.0, "minimum impulse bit per thruster per step (0: none)", lower=0.0),
         Param("thr_on_quantum", "s", 1, 0.0, "PWM on-time resolution within a step (0: continuous)", lower=0.0),
         # Reaction-wheel torque of a micro satellite (same limit the plant applies).
