@@ -1,0 +1,182 @@
+"""The orbital and attitude dynamics block (paper §3, Fig. 9).
+
+Truth model of the closed loop: target and chaser about the Earth, their
+attitudes, the chaser's wheels and thrusters, its gyro, the Sun direction.
+See ``docs/blocks/dynamics.md`` for the equations and measured accuracy.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from blocks import frames
+from blocks.dynamics.actuators import saturate_force, wheel_torque
+from blocks.dynamics.attitude import inertia_problems, inertia_tuples
+from blocks.dynamics.orbit import R_E, elements_to_inertial, hill_frame, hill_to_inertial, j2_acceleration
+from blocks.dynamics.propagator import ZERO3, Model, rk4_step
+from blocks.dynamics.rotation_kernels import canonical, compose_inv, dcm_rows, mat_vec, quat_from_rows
+from blocks.dynamics.sensors import Gyro
+from blocks.dynamics.spec import SPEC
+from blocks.errors import ParameterError, PortError
+from blocks.ports import Block
+
+
+class DynamicsBlock(Block):
+    """Target and chaser translational and rotational motion in {I}.
+
+    Parameters
+    ----------
+    params : mapping, optional
+        Values for the parameters of :data:`blocks.dynamics.spec.SPEC`
+        (defaults otherwise).
+
+    Raises
+    ------
+    ParameterError
+        Any parameter out of range: non-positive mass, an inertia that is not
+        symmetric positive definite, a perigee below the Earth's surface, a
+        zero quaternion or Sun vector, wheels started beyond their limit.
+        All problems are listed in one message.
+    """
+
+    spec = SPEC
+
+    def __init__(self, params: Mapping[str, Any] | None = None) -> None:
+        super().__init__(params)
+        p = self.params
+        problems = inertia_problems("I_T", p["I_T"]) + inertia_problems("I_C", p["I_C"])
+        a = R_E + p["altitude_m"]
+        if a * (1.0 - p["ecc"]) <= R_E:
+            problems.append(f"perigee radius a(1 - ecc) = {a * (1.0 - p['ecc']):.1f} m is inside the Earth "
+                            f"(altitude_m={p['altitude_m']!r}, ecc={p['ecc']!r})")
+        for name in ("q_TH0", "q_CT0", "sun_H0"):
+            if np.linalg.norm(p[name]) < 1e-12:
+                problems.append(f"{name} must be non-zero, got {p[name].tolist()}")
+        if np.any(np.abs(p["h_wheels_C0"]) > p["wheel_h_max"]):
+            problems.append(f"h_wheels_C0 must lie within +-wheel_h_max={p['wheel_h_max'].tolist()}, "
+                            f"got {p['h_wheels_C0'].tolist()}")
+        if problems:
+            raise ParameterError(f"block {SPEC.name}: " + "; ".join(problems))
+        I_T, I_T_inv = inertia_tuples(p["I_T"])
+        I_C, I_C_inv = inertia_tuples(p["I_C"])
+        self.model = Model(bool(p["j2_on"]), 1.0 / p["m_C"], I_T, I_T_inv, I_C, I_C_inv)
+        self._F_max = tuple(p["thrust_max"].tolist())
+        self._T_max = tuple(p["wheel_torque_max"].tolist())
+        self._h_max = tuple(p["wheel_h_max"].tolist())
+        self.x: tuple[float, ...] = ()
+
+    # -- Block contract ---------------------------------------------------
+    def initialize(self, t0: float, u: Mapping[str, Any]) -> dict[str, Any]:
+        """Set the state at ``t0`` from the parameters; outputs at ``t0``."""
+        p = self.params
+        r_T, v_T = elements_to_inertial(R_E + p["altitude_m"], p["ecc"], p["inclination_rad"],
+                                        p["raan_rad"], p["argp_rad"], p["arg_lat_rad"])
+        D_HI_t, w_IH = hill_frame(r_T, v_T, self._pert(r_T))
+        D_HI = np.array(D_HI_t).reshape(3, 3)
+        dr, dv = hill_to_inertial(p["r_TC_H0"], p["v_TC_H0"], D_HI, np.array(w_IH))
+        q_TI = frames.compose(frames.canonical(p["q_TH0"]), frames.quat(D_HI))
+        q_CI = frames.compose(frames.canonical(p["q_CT0"]), q_TI)
+        self.x = tuple(np.concatenate([r_T, v_T, dr, dv, q_TI, p["omega_IT_T0"], q_CI,
+                                       p["omega_IC_C0"], p["h_wheels_C0"]]).tolist())
+        sun_I = D_HI.T @ (p["sun_H0"] / np.linalg.norm(p["sun_H0"]))
+        self._sun_I = tuple(sun_I.tolist())
+        self.gyro = Gyro(p["gyro_bias_C"], p["gyro_sigma"], p["gyro_seed"])
+        return self._outputs(ZERO3, ZERO3)
+
+    def step(self, t: float, dt: float, u: Mapping[str, Any]) -> dict[str, Any]:
+        """Advance from ``t`` to ``t + dt`` with ``F_C``, ``T_C`` held; outputs at ``t + dt``.
+
+        The step is split into ``ceil(dt / max_step_s)`` equal RK4 sub-steps;
+        the wheel limits are re-applied at each sub-step.
+
+        Raises
+        ------
+        PortError
+            ``F_C`` or ``T_C`` not three finite numbers, or ``dt < 0``.
+        """
+        F_cmd = _vec3(u, "F_C", t)
+        T_cmd = _vec3(u, "T_C", t)
+        if not dt > 0.0:
+            if dt == 0.0:
+                return self._outputs(ZERO3, ZERO3)
+            raise PortError(f"{SPEC.name} at t={t:.6g} s: step size must be >= 0, got {dt!r}")
+        n = max(1, math.ceil(dt / self.params["max_step_s"] - 1e-9))
+        h = dt / n
+        F = saturate_force(F_cmd, self._F_max)
+        x, m, h_max = self.x, self.model, self._h_max
+        tau_sum = [0.0, 0.0, 0.0]
+        for _ in range(n):
+            tau = wheel_torque(T_cmd, x[26:29], self._T_max, h_max, h)
+            x = rk4_step(x, h, m, F, tau)
+            # the momentum limit is met exactly in exact arithmetic; clip the rounding
+            x = x[:26] + tuple(min(max(v, -hm), hm) for v, hm in zip(x[26:29], h_max))
+            tau_sum = [s + v for s, v in zip(tau_sum, tau)]
+        self.x = x
+        return self._outputs(F, tuple(s / n for s in tau_sum))
+
+    # -- absolute states (for tests and plots) ------------------------------
+    @property
+    def r_T_I(self) -> np.ndarray:
+        """Target position in {I} [m], (3,)."""
+        return np.array(self.x[0:3])
+
+    @property
+    def v_T_I(self) -> np.ndarray:
+        """Target velocity in {I} [m/s], (3,)."""
+        return np.array(self.x[3:6])
+
+    @property
+    def r_C_I(self) -> np.ndarray:
+        """Chaser position in {I} [m], (3,) (rounded to ~1e-9 m by the addition)."""
+        return np.array(self.x[0:3]) + np.array(self.x[6:9])
+
+    @property
+    def v_C_I(self) -> np.ndarray:
+        """Chaser velocity in {I} [m/s], (3,)."""
+        return np.array(self.x[3:6]) + np.array(self.x[9:12])
+
+    # -- internals ----------------------------------------------------------
+    def _pert(self, r_T: Any) -> tuple[float, float, float]:
+        return j2_acceleration(*r_T) if self.model.j2_on else ZERO3
+
+    def _outputs(self, F: tuple, tau: tuple) -> dict[str, Any]:
+        x = self.x
+        rT, vT, dr, dv = x[0:3], x[3:6], x[6:9], x[9:12]
+        q_TI, w_T, q_CI, w_C = x[12:16], x[16:19], x[19:23], x[23:26]
+        D_HI, w_IH = hill_frame(rT, vT, self._pert(rT))
+        D_CI = dcm_rows(q_CI)
+        r_H = mat_vec(D_HI, dr)
+        v_H = mat_vec(D_HI, dv)
+        # Hill-frame derivative: subtract omega_IH x r (transport theorem)
+        wx, _, wz = w_IH
+        v_H = (v_H[0] + wz * r_H[1], v_H[1] - wz * r_H[0] + wx * r_H[2], v_H[2] - wx * r_H[1])
+        r_C = mat_vec(D_CI, dr)
+        arr = np.array
+        return {
+            "r_TC_H": arr(r_H), "v_TC_H": arr(v_H),
+            "r_CT_C": -arr(r_C), "v_TC_C": arr(mat_vec(D_CI, dv)),
+            "q_TI": arr(canonical(q_TI)), "omega_IT_T": arr(w_T),
+            "q_CI": arr(canonical(q_CI)), "omega_IC_C": arr(w_C),
+            "q_TC": arr(compose_inv(q_TI, q_CI)), "q_HI": arr(quat_from_rows(D_HI)),
+            "sun_C": arr(mat_vec(D_CI, self._sun_I)), "sun_T": arr(mat_vec(dcm_rows(q_TI), self._sun_I)),
+            "omega_gyro_C": self.gyro.measure(w_C), "h_wheels_C": arr(x[26:29]),
+            "F_applied_C": arr(F), "T_applied_C": arr(tau),
+        }
+
+
+def _vec3(u: Mapping[str, Any], name: str, t: float) -> tuple[float, float, float]:
+    """Input ``name`` as three finite floats (missing: zeros)."""
+    if name not in u:
+        return ZERO3
+    try:
+        vals = np.asarray(u[name], dtype=float).reshape(-1).tolist()
+    except (TypeError, ValueError):
+        raise PortError(f"{SPEC.name}.{name} at t={t:.6g} s: expected 3 real values, got {u[name]!r}") from None
+    if len(vals) != 3:
+        raise PortError(f"{SPEC.name}.{name} at t={t:.6g} s: expected 3 values, got {len(vals)}")
+    if not all(math.isfinite(v) for v in vals):
+        raise PortError(f"{SPEC.name}.{name} at t={t:.6g} s: not finite: {vals}")
+    return vals[0], vals[1], vals[2]
