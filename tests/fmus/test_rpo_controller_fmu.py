@@ -1,0 +1,74 @@
+"""The controller FMU: in-process checks and a built, validated .fmu under FMPy."""
+
+import numpy as np
+import pytest
+
+from blocks.controller import ControllerBlock
+
+FMU_SCRIPT = "rpo_controller_fmu.py"
+
+
+@pytest.fixture(scope="module")
+def controller_fmu(fmu_dir):
+    from fmus.build import FMU_DIR, build_fmu
+
+    return build_fmu(FMU_DIR / FMU_SCRIPT, fmu_dir)
+
+
+def test_in_process_variables_and_nan_tolerance():
+    from fmus.rpo_controller_fmu import RpoController
+
+    fmu = RpoController(instance_name="ctl", resources=".")
+    names = set(fmu._values)
+    for n in ("r_CT_C[1]", "q_TC[4]", "est_valid", "F_C[3]", "theta_LOS", "S_a[2]", "k_p", "wp_r_T[24]"):
+        assert n in names
+    fmu.setup_experiment(0.0, None, None)
+    fmu.exit_initialization_mode()
+    fmu._values["r_CT_C[1]"] = float("nan")
+    assert fmu.do_step(0.0, 0.1) is True  # NaN estimate: coast, not an FMI error
+    assert fmu._values["safe_mode"] is True
+    assert all(np.isfinite(fmu._values[f"F_C[{i}]"]) for i in (1, 2, 3))
+
+
+@pytest.mark.fmu
+def test_built_fmu_validates(controller_fmu):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(controller_fmu)) == []
+
+
+@pytest.mark.fmu
+def test_built_fmu_runs_alone_like_the_block(controller_fmu):
+    from fmpy import simulate_fmu
+
+    # chaser 1 m above its reference, attitude aligned: constant inputs, 2 s at 0.1 s
+    start = {"r_CT_C[3]": -1.0, "k_p": 0.05}
+    res = simulate_fmu(str(controller_fmu), start_time=0.0, stop_time=2.0, step_size=0.1,
+                       start_values=start, output=["F_C[3]", "theta_LOS", "S_p[3]", "safe_mode"])
+    block = ControllerBlock().step(1.9, 0.1, {"r_CT_C": np.array([0.0, -18.0, -1.0])})
+    assert res["F_C[3]"][-1] == pytest.approx(block["F_C"][2], rel=1e-12)
+    assert res["S_p[3]"][-1] == pytest.approx(0.05, rel=1e-12)
+    assert res["theta_LOS"][-1] == pytest.approx(np.arctan2(1.0, 18.0), rel=1e-12)
+    assert not res["safe_mode"].any()
+
+
+@pytest.mark.fmu
+def test_built_fmu_bad_parameter_is_reported_by_name(controller_fmu, capfd):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(controller_fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(controller_fmu)),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="ctl")
+    slave.instantiate(loggingOn=True)
+    slave.setupExperiment(startTime=0.0)
+    slave.setReal([vr["eps_p"]], [0.0])
+    slave.enterInitializationMode()
+    try:
+        slave.exitInitializationMode()
+    except Exception:  # FMPy raises on fmi2Error in some versions; the log is what counts
+        pass
+    finally:
+        slave.freeInstance()
+    assert "eps_p must be > 0, got 0.0" in capfd.readouterr().out
