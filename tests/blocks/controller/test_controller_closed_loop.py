@@ -1,13 +1,13 @@
 """Closed loop with true states: station keeping, the time table, pointing, sliding.
 
-The plant is the small test plant in ``controller_plant.py`` (CW gravity
-gradient in {I}, rigid-body attitude, RK4 at the 0.1 s control step), the
+The plant is the project's DynamicsBlock (``controller_plant.py``): two-body
+orbits, rigid-body attitude, wheels and thrusters at the 0.1 s control step; the
 truth wiring the systems use for design work (dynamics -> controller).
 """
 
 import numpy as np
 import pytest
-from controller_plant import ToyPlant, run_loop
+from controller_plant import DynamicsPlant, run_loop
 
 from blocks.controller import R_LOS_C, ControllerBlock
 from blocks.frames import angle_between
@@ -24,7 +24,7 @@ def _angle_to_target(rec):
 @pytest.fixture(scope="module")
 def full_run():
     """The default ~1000 s manoeuvre from a small initial error (0.4 m, 3 deg)."""
-    plant = ToyPlant([0.3, 18.2, -0.2], q_CT0=[0.02, 0.01, 0.015, 1.0])
+    plant = DynamicsPlant([0.3, 18.2, -0.2], q_CT0=[0.02, 0.01, 0.015, 1.0])
     rec = run_loop(ControllerBlock(), plant, 1000.0, DT)
     rec["err"] = np.linalg.norm(rec["r_TC_T"] - rec["r_req_T"], axis=1)
     return rec
@@ -76,7 +76,7 @@ def test_force_and_torque_within_actuator_limits(full_run):
 
 def test_paper_law_lags_during_transfers():
     """Eq. 9 without the guidance velocity: the lag is v_req / k_p (metres), as designed."""
-    plant = ToyPlant([0.0, 18.0, 0.0])
+    plant = DynamicsPlant([0.0, 18.0, 0.0])
     ctrl = ControllerBlock({"pos_law": 0, "wp_n": 2, "wp_t": [0, 300] + [400 + i for i in range(6)]})
     rec = run_loop(ctrl, plant, 150.0, DT)
     lag = np.abs(rec["r_TC_T"][-1, 2] - rec["r_req_T"][-1, 2])
@@ -86,7 +86,7 @@ def test_paper_law_lags_during_transfers():
 
 def test_sliding_condition_outside_boundary_layer():
     """|S| decreases (S.dS/dt < 0) while outside the boundary layer, then stays near it."""
-    plant = ToyPlant([3.0, 22.0, -2.0], q_CT0=[0.05, 0.03, 0.1, 1.0], omega_IC_C0=[0.2, -0.15, 0.25])
+    plant = DynamicsPlant([3.0, 22.0, -2.0], q_CT0=[0.05, 0.03, 0.1, 1.0], omega_IC_C0=[0.2, -0.15, 0.25])
     ctrl = ControllerBlock()
     rec = run_loop(ctrl, plant, 150.0, DT)
     for S, eps in ((rec["S_p"], ctrl.params["eps_p"]), (rec["S_a"], ctrl.params["eps_a"])):
@@ -108,7 +108,7 @@ def test_estimate_outage_coasts_and_recovers():
             u = dict(u, r_CT_C=np.full(3, np.nan), q_TC=np.full(4, np.nan))
         return u
 
-    plant = ToyPlant([0.0, 18.0, 0.0])
+    plant = DynamicsPlant([0.0, 18.0, 0.0])
     rec = run_loop(ControllerBlock(), plant, 200.0, DT, corrupt=corrupt)
     t = rec["t"]
     out = (t >= 50.0) & (t < 75.0)
