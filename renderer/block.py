@@ -1,0 +1,92 @@
+"""The stereo camera block: pose and sun in, encoded images out, every step.
+
+Timing (the contract the master relies on): the camera takes one picture per
+call. ``initialize(t0, u)`` renders the first frame from the inputs at t0;
+``step(t, dt, u)`` renders the pose held as input over ``[t, t + dt]`` and
+reports it as **captured at t** (``t_capture = t``), available from
+``t + dt`` on. In the systems its step is 5 s, so it renders once per 5 s.
+
+Images leave as ``String`` values: base64 PNG, 8-bit grey, lossless
+(:mod:`blocks.imagecodec`, ``cv2.imencode`` PNG level 1; about 2 ms per image
+to encode, see ``docs/renderer.md``). A target outside the field of view or
+behind the cameras gives valid black images with ``target_in_fov`` False.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from blocks.imagecodec import encode_image
+from blocks.ports import Block, BlockSpec, Param, Port
+from renderer.camera import StereoRig
+from renderer.lighting import Sensor
+from renderer.render import Renderer, StereoFrame
+from renderer.target import target_from_spec
+
+SPEC = BlockSpec(
+    name="camera",
+    doc="CPU stereo camera: renders the target (MLI, sun, Earth albedo) and outputs base64 PNG images.",
+    inputs=(
+        Port("r_CT_C", "m", 3, "chaser->target position in {C}", default=(0.0, -18.0, 0.0)),
+        Port("q_TC", "1", 4, "attitude of {T} relative to {C} (D_TC), scalar-last", default=(0.0, 0.0, 0.0, 1.0)),
+        Port("sun_C", "1", 3, "unit vector toward the Sun in {C}", default=(0.0, 1.0, 0.0)),
+    ),
+    outputs=(
+        Port("img_left", "1", 1, "left image, base64 PNG, 8-bit grey", default="", kind="string"),
+        Port("img_right", "1", 1, "right image, base64 PNG, 8-bit grey", default="", kind="string"),
+        Port("frame_count", "1", 1, "images taken so far (1 after initialisation)", default=0, kind="integer"),
+        Port("t_capture", "s", 1, "capture time of the current images"),
+        Port("target_in_fov", "1", 1, "target covers >= 1 pixel in both images", default=False, kind="boolean"),
+    ),
+    params=(
+        Param("width", "px", 1, 640, "image width", kind="integer", lower=2),
+        Param("height", "px", 1, 480, "image height", kind="integer", lower=2),
+        Param("hfov_deg", "deg", 1, 35.0, "full horizontal field of view", positive=True, upper=179.0),
+        Param("baseline", "m", 1, 0.4, "stereo baseline along x_K", positive=True),
+        Param("noise", "DN", 1, 1.0, "read noise standard deviation", lower=0.0),
+        Param("exposure", "1", 1, 0.9, "relative exposure (1: white face lit head-on = 255 DN)", positive=True),
+        Param("seed", "1", 1, 0, "read-noise seed (frame k uses stream (seed, k))", kind="integer", lower=0),
+        Param("target", "1", 1, "", "target mesh file (OBJ/STL/GLB/PLY) in {T}; '' = default satellite",
+              kind="string"),
+        Param("target_scale", "1", 1, 1.0, "mesh file units -> m", positive=True),
+    ),
+)
+
+
+class CameraBlock(Block):
+    """Stereo camera block (module docstring for the timing contract).
+
+    Parameters
+    ----------
+    params : mapping, optional
+        Values for :data:`SPEC` parameters; a missing or unreadable mesh file
+        raises :class:`renderer.target.MeshFileError`, bad numbers
+        :class:`blocks.errors.ParameterError`.
+    """
+
+    spec = SPEC
+
+    def __init__(self, params: dict[str, Any] | None = None) -> None:
+        super().__init__(params)
+        p = self.params
+        self.rig = StereoRig(p["width"], p["height"], p["hfov_deg"], p["baseline"])
+        self.renderer = Renderer(target_from_spec(p["target"], p["target_scale"]), self.rig,
+                                 Sensor(exposure=p["exposure"], read_noise=p["noise"], seed=p["seed"]))
+        self.frame_count = 0
+        self.last_frame: StereoFrame | None = None
+
+    def initialize(self, t0: float, u: dict[str, Any]) -> dict[str, Any]:
+        """Reset the counter and take the first picture at ``t0``."""
+        self.frame_count = 0
+        return self._capture(t0, u)
+
+    def step(self, t: float, dt: float, u: dict[str, Any]) -> dict[str, Any]:
+        """Picture of the pose held over ``[t, t + dt]``, captured at ``t``."""
+        return self._capture(t, u)
+
+    def _capture(self, t: float, u: dict[str, Any]) -> dict[str, Any]:
+        frame = self.renderer.render(u["r_CT_C"], u["q_TC"], u["sun_C"], frame=self.frame_count)
+        self.frame_count += 1
+        self.last_frame = frame
+        return {"img_left": encode_image(frame.left), "img_right": encode_image(frame.right),
+                "frame_count": self.frame_count, "t_capture": float(t), "target_in_fov": frame.in_fov}
