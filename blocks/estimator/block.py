@@ -1,0 +1,184 @@
+"""The vision estimator block (Terui Fig. 4): images in, relative motion out.
+
+Each step (the control rate, ~0.1-1 s):
+
+1. inputs are checked without raising: a non-finite or zero quaternion or
+   thrust is replaced by the last good value and the step is flagged, so an
+   image arriving with it is classified unreliable;
+2. a new image pair (``frame_count`` changed) captured at ``t_capture`` is
+   measured at once: the filters' prediction at ``t_capture`` gives the
+   front-surface model, the region to match and ICP's pre-alignment
+   (:mod:`blocks.estimator.measurement`);
+3. the measurement is released ``latency_s`` after ``t_capture``: released
+   measurements whose release time is at most ``t + dt`` are gated and fused
+   at ``t_capture`` (:mod:`blocks.estimator.fusion`), and only then do the
+   outputs at ``t + dt`` see them (with ``latency_s = 0`` the image taken at
+   ``t`` is in the outputs at ``t + dt``);
+4. both filters predict over ``[t, t + dt]`` with the held inputs.
+
+Bad data never raises: an empty, black, wrong-size or corrupt pair, an ICP
+failure or a gate rejection sets ``meas_reliable`` False and the filters
+coast. ``est_valid`` is False until the first reliable image and whenever a
+position or attitude standard deviation exceeds its validity bound.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+
+from blocks.errors import ParameterError, PortError
+from blocks.estimator.fusion import Fusion, FusionConfig
+from blocks.estimator.icp import IcpConfig
+from blocks.estimator.measurement import ImageMeasurement, MeasurementPipeline
+from blocks.estimator.models import mean_motion
+from blocks.estimator.reliability import ReliabilityConfig
+from blocks.estimator.spec import SPEC
+from blocks.estimator.stereo import StereoConfig
+from blocks.frames import canonical
+from blocks.ports import Block, coerce
+from renderer.camera import StereoRig
+from renderer.target import target_from_spec
+
+
+def _configs(p: Mapping[str, Any]) -> tuple[StereoRig, StereoConfig, IcpConfig, ReliabilityConfig]:
+    rig = StereoRig(p["width"], p["height"], p["hfov_deg"], p["baseline"])
+    stereo = StereoConfig(window=p["stereo_window"], num_disparities=p["stereo_num_disparities"],
+                          thin_fraction=p["stereo_thin_fraction"], max_points=p["stereo_max_points"], seed=p["seed"])
+    icp = IcpConfig(max_iterations=p["icp_max_iterations"], tolerance=p["icp_tolerance"], variant=p["icp_variant"],
+                    max_rotation_deg=p["icp_max_rotation_deg"], max_translation=p["icp_max_translation"])
+    rel = ReliabilityConfig(min_points=p["min_points"], max_residual=p["max_icp_residual"],
+                            gate_probability=p["gate_probability"])
+    return rig, stereo, icp, rel
+
+
+class VisionEstimatorBlock(Block):
+    """Stereo + front surface + ICP + EKFs, as one block (module docstring).
+
+    Parameters
+    ----------
+    params : mapping, optional
+        Values for :data:`blocks.estimator.spec.SPEC` parameters; bad values
+        raise :class:`~blocks.errors.ParameterError` listing every problem, a
+        missing mesh file :class:`renderer.target.MeshFileError`.
+    """
+
+    spec = SPEC
+
+    def __init__(self, params: Mapping[str, Any] | None = None) -> None:
+        super().__init__(params)
+        p = self.params
+        try:
+            self.rig, stereo, icp, rel = _configs(p)
+        except (ValueError, ParameterError) as exc:
+            raise ParameterError(f"block estimator: {exc}") from None
+        I_T = np.asarray(p["I_T"], float).reshape(3, 3)
+        if not (np.allclose(I_T, I_T.T) and np.all(np.linalg.eigvalsh(I_T) > 0)):
+            raise ParameterError(f"block estimator: I_T must be symmetric positive definite, got {I_T.tolist()}")
+        self.model = target_from_spec(p["target"], p["target_scale"])
+        self.pipeline = MeasurementPipeline(self.model, self.rig, stereo, icp, rel, p["n_model_samples"],
+                                            p["n_front_points"], p["use_roi"], p["seed"])
+        D_CK = self.rig.D_KC.T
+        self.fusion_config = FusionConfig(
+            n=mean_motion(p["altitude_m"]), m_C=p["m_C"], I_T=I_T, q_acc=p["q_acc"], q_alpha=p["q_alpha"],
+            R_r_C=D_CK @ np.diag(p["sigma_r_K"] ** 2) @ D_CK.T,
+            R_att=(p["sigma_att_meas"] ** 2 + p["sigma_q_CI"] ** 2) * np.eye(3),
+            v_TC_H0=p["v_TC_H0"], omega_IT_T0=p["omega_IT_T0"], sigma_v0=p["sigma_v0"],
+            sigma_omega0=p["sigma_omega0"], reliability=rel, max_rejections=p["max_rejections"],
+            history_s=p["latency_s"] + 30.0)
+        self.q_TC0 = canonical(p["q_TC0"])
+
+    # -- block contract -----------------------------------------------------
+    def initialize(self, t0: float, u: Mapping[str, Any]) -> dict[str, Any]:
+        """Reset the filters (uninitialised) and look at the pair present at ``t0``."""
+        self.fusion = Fusion(self.fusion_config)
+        self.fusion.start(t0)
+        self.last_frame = 0
+        self.pending: list[ImageMeasurement] = []
+        self.last: ImageMeasurement | None = None
+        self.reliable = False
+        self.images = 0
+        self.good = {"q_CI": np.array([0.0, 0.0, 0.0, 1.0]), "q_HI": np.array([0.0, 0.0, 0.0, 1.0]),
+                     "F_C": np.zeros(3)}
+        self._cycle(float(t0), 0.0, u)
+        return self._outputs()
+
+    def step(self, t: float, dt: float, u: Mapping[str, Any]) -> dict[str, Any]:
+        """Advance from ``t`` to ``t + dt`` [s] with the inputs ``u`` held."""
+        self._cycle(float(t), float(dt), u)
+        self.fusion.advance(float(t), float(dt))
+        return self._outputs()
+
+    def coerce_inputs(self, raw: Mapping[str, Any]) -> dict[str, Any]:
+        """Inputs in block form without the finiteness check (flags, not errors)."""
+        out = {}
+        for port in self.spec.inputs:
+            try:
+                out[port.name] = coerce(port, raw[port.name], check_finite=False) if port.name in raw \
+                    else port.default_value()
+            except PortError:
+                out[port.name] = None  # unreadable: treated as missing data below
+        return out
+
+    # -- one cycle ------------------------------------------------------------
+    def _cycle(self, t: float, dt: float, u: Mapping[str, Any]) -> None:
+        u = self.coerce_inputs(u)
+        inputs_ok = self._hold_inputs(u)
+        frame = u["frame_count"]
+        if frame is not None and frame != self.last_frame:
+            self.last_frame = frame
+            self.pending.append(self._measure(t, u, inputs_ok))
+        release = t + dt + 1e-9
+        while self.pending and self.pending[0].t_capture + self.params["latency_s"] <= release:
+            m = self.pending.pop(0)
+            verdict = self.fusion.fuse(m)
+            self.last, self.reliable, self.images = m, verdict.reliable, self.images + 1
+            self.last_reason = verdict.reason
+
+    def _hold_inputs(self, u: dict[str, Any]) -> bool:
+        ok = True
+        for name in ("q_CI", "q_HI", "F_C"):
+            v = u[name]
+            good = v is not None and np.all(np.isfinite(v)) and (name == "F_C" or np.linalg.norm(v) > 0.5)
+            if good:
+                self.good[name] = canonical(v) if name != "F_C" else np.asarray(v, float)
+            ok &= bool(good)
+        self.fusion.set_inputs(self.good["q_CI"], self.good["q_HI"], self.good["F_C"])
+        return ok
+
+    def _measure(self, t: float, u: dict[str, Any], inputs_ok: bool) -> ImageMeasurement:
+        t_cap = u["t_capture"]
+        if t_cap is None or not np.isfinite(t_cap) or t_cap > t + 1e-9:
+            t_cap = t  # an unusable capture time: the pair is taken as captured now
+            inputs_ok = False
+        r_pred, q_pred = self.fusion.predicted_pose(t_cap, self.params["r_CT_C0"], self.q_TC0)
+        if not inputs_ok:
+            return ImageMeasurement(t_cap, False, "non-finite or invalid input at the image", r_pred, q_pred)
+        return self.pipeline.measure(t_cap, u["img_left"], u["img_right"], q_pred, r_pred)
+
+    def _outputs(self) -> dict[str, Any]:
+        p = self.params
+        if self.fusion.initialized:
+            out = self.fusion.outputs()
+            sd = np.sqrt(np.maximum(out["P_diag"], 0.0))
+            valid = bool(np.all(sd[:3] <= p["valid_sigma_r"]) and np.all(sd[6:9] <= p["valid_sigma_att"]))
+            out["q_TC_est"] = canonical(out["q_TC_est"])
+        else:
+            out = {"r_CT_C_est": np.array(p["r_CT_C0"], float), "v_TC_C_est": np.zeros(3),
+                   "q_TC_est": self.q_TC0.copy(), "omega_IT_T_est": np.array(p["omega_IT_T0"], float),
+                   "P_diag": np.concatenate([np.full(3, p["sigma_r0"] ** 2), np.full(3, p["sigma_v0"] ** 2),
+                                             np.full(3, p["sigma_att0"] ** 2), np.full(3, p["sigma_omega0"] ** 2)])}
+            valid = False
+        m = self.last
+        finite = m is not None and np.isfinite(m.residual)
+        out.update(est_valid=valid, meas_reliable=bool(self.reliable),
+                   n_points=int(m.n_points) if m else 0, n_model_points=int(m.n_model_points) if m else 0,
+                   icp_residual=float(m.residual) if finite else -1.0,
+                   icp_iterations=int(m.iterations) if m else 0, images_processed=int(self.images))
+        return out
+
+    @property
+    def last_classification(self) -> str:
+        """Reason of the latest released measurement's classification (``""`` before any)."""
+        return getattr(self, "last_reason", "")

@@ -1,0 +1,224 @@
+"""The two filters run together: initialisation, gating, coasting and latency.
+
+Time line. The block calls :meth:`Fusion.set_inputs` with the inputs held over
+its coming step, then (possibly) :meth:`Fusion.fuse` for image measurements
+whose release time ``t_capture + latency_s`` has come, then
+:meth:`Fusion.advance` over the step. Every step start is kept in a short
+history (state snapshot and held inputs), so that a measurement is fused *at
+its capture time*: the filters go back to the snapshot before ``t_capture``,
+predict to ``t_capture``, update, and are re-propagated through the stored
+inputs to the present (the history is rewritten on the way). This is exact
+for any latency shorter than the history, and with zero latency it reduces to
+an update at ``t_capture``.
+
+Initialisation: the first measurement that passes the ICP checks sets
+``r_TC_H = -D_HC r_CT_C``, ``q_TI = q_TC (x) q_CI`` with the measurement
+covariance, and the velocity and rate from their guesses with the stated
+standard deviations. ``max_rejections`` consecutive gate rejections of
+measurements that passed the ICP checks re-initialise the same way (the
+filter, not the images, is then presumed lost).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import block_diag
+from scipy.spatial.transform import Rotation
+
+from blocks.estimator.ekf import AttitudeFilter, PositionFilter
+from blocks.estimator.measurement import ImageMeasurement
+from blocks.estimator.reliability import Classification, ReliabilityConfig, classify_gate
+from blocks.frames import canonical, dcm
+
+
+@dataclass(frozen=True)
+class FusionConfig:
+    """Models and noise of the two filters (see ``blocks/estimator/spec.py``)."""
+
+    n: float  #: mean motion [rad/s]
+    m_C: float  #: chaser mass [kg]
+    I_T: np.ndarray  #: (3, 3) target inertia [kg m^2]
+    q_acc: float  #: [m^2/s^3]
+    q_alpha: float  #: [rad^2/s^3]
+    R_r_C: np.ndarray  #: (3, 3) ICP position noise covariance in {C} [m^2]
+    R_att: np.ndarray  #: (3, 3) attitude measurement covariance [rad^2]
+    v_TC_H0: np.ndarray  #: (3,) velocity guess [m/s]
+    omega_IT_T0: np.ndarray  #: (3,) rate guess [rad/s]
+    sigma_v0: float
+    sigma_omega0: float
+    reliability: ReliabilityConfig
+    max_rejections: int = 3
+    history_s: float = 30.0  #: span of the state history [s]
+
+
+@dataclass
+class _Entry:
+    """State at a step start and the inputs held over that step."""
+
+    t: float
+    dt: float
+    pos: object | None
+    att: object | None
+    q_CI: np.ndarray
+    q_HI: np.ndarray
+    a_H: np.ndarray
+
+
+def _D_CH(q_CI: np.ndarray, q_HI: np.ndarray) -> np.ndarray:
+    return dcm(q_CI) @ dcm(q_HI).T  # D_CH = D_CI D_HI^T
+
+
+class Fusion:
+    """Position and attitude filters with history, gating and re-initialisation."""
+
+    def __init__(self, cfg: FusionConfig) -> None:
+        self.cfg = cfg
+        self.pos = PositionFilter(cfg.n, cfg.q_acc)
+        self.att = AttitudeFilter(cfg.I_T, cfg.q_alpha)
+        self.initialized = False
+        self.rejections = 0
+        self.t = 0.0
+        self.history: deque[_Entry] = deque()
+        self.q_CI = np.array([0.0, 0.0, 0.0, 1.0])
+        self.q_HI = np.array([0.0, 0.0, 0.0, 1.0])
+        self.a_H = np.zeros(3)
+
+    def start(self, t0: float) -> None:
+        """Start the time line at ``t0`` [s]."""
+        self.t = float(t0)
+        self.history.clear()
+
+    def set_inputs(self, q_CI: np.ndarray, q_HI: np.ndarray, F_C: np.ndarray) -> None:
+        """Inputs held from now over the next step: attitudes and thrust [N] in {C}."""
+        self.q_CI, self.q_HI = np.asarray(q_CI, float), np.asarray(q_HI, float)
+        D_HC = _D_CH(self.q_CI, self.q_HI).T
+        self.a_H = D_HC @ np.asarray(F_C, float) / self.cfg.m_C
+
+    def advance(self, t: float, dt: float) -> None:
+        """Record the step start ``t`` in the history and predict to ``t + dt`` [s].
+
+        ``t`` comes from the caller (the master's ``t0 + n h``), so no time
+        is accumulated here.
+        """
+        snap = (self.pos.snapshot(), self.att.snapshot()) if self.initialized else (None, None)
+        self.history.append(_Entry(float(t), float(dt), *snap, self.q_CI, self.q_HI, self.a_H))
+        if self.initialized:
+            self.pos.predict(dt, self.a_H)
+            self.att.predict(dt)
+        self.t = float(t) + float(dt)
+        while self.history and self.history[0].t < self.t - self.cfg.history_s:
+            self.history.popleft()
+
+    # -- state at a past time ---------------------------------------------
+    def _locate(self, t: float) -> int | None:
+        """Index of the history entry whose step holds ``t`` (None: now or later)."""
+        last = len(self.history) - 1
+        for k in range(last, -1, -1):
+            e = self.history[k]
+            if e.t <= t + 1e-9:
+                # steps are contiguous: only past the newest step's end is "now"
+                return None if k == last and t >= e.t + e.dt - 1e-9 else k
+        return 0 if self.history else None  # older than the history: the caller reports it stale
+
+    def _inputs_at(self, k: int | None) -> tuple[np.ndarray, np.ndarray]:
+        return (self.q_CI, self.q_HI) if k is None else (self.history[k].q_CI, self.history[k].q_HI)
+
+    def _go_to(self, t: float, k: int | None) -> None:
+        """Put the filters at time ``t`` from the snapshot of entry ``k``."""
+        if k is None:
+            return
+        e = self.history[k]
+        self.pos.restore(e.pos)
+        self.att.restore(e.att)
+        tau = max(t, e.t) - e.t
+        self.pos.predict(tau, e.a_H)
+        self.att.predict(tau)
+
+    def predicted_pose(self, t: float, r_CT_C0: np.ndarray, q_TC0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Predicted ``(r_CT_C, q_TC)`` at ``t`` (the guess before initialisation)."""
+        if not self.initialized:
+            return np.asarray(r_CT_C0, float), canonical(q_TC0)
+        k = self._locate(t)
+        if k is not None and self.history[k].pos is None:
+            return np.asarray(r_CT_C0, float), canonical(q_TC0)
+        now = (self.pos.snapshot(), self.att.snapshot())
+        self._go_to(t, k)
+        q_CI, q_HI = self._inputs_at(k)
+        out = self.pos.predicted_measurement(_D_CH(q_CI, q_HI)), self.att.predicted_q_TC(q_CI)
+        self.pos.restore(now[0])
+        self.att.restore(now[1])
+        return out
+
+    # -- fusing one released measurement ----------------------------------
+    def fuse(self, m: ImageMeasurement) -> Classification:
+        """Gate and fuse (or initialise from) one measurement at its capture time."""
+        if not m.ok:
+            return Classification(False, m.reason)
+        k = self._locate(m.t_capture)
+        if k is not None and m.t_capture < self.history[0].t - 1e-9:
+            return Classification(False, "stale: captured before the state history")
+        q_CI, q_HI = self._inputs_at(k)
+        D_CH = _D_CH(q_CI, q_HI)
+        q_TI = canonical((Rotation.from_quat(m.q_TC) * Rotation.from_quat(q_CI)).as_quat())  # D_TI = D_TC D_CI
+        usable = k is None or self.history[k].pos is not None
+        if self.initialized and usable:
+            now = (self.pos.snapshot(), self.att.snapshot())
+            self._go_to(m.t_capture, k)
+            ip = self.pos.innovation(m.r_CT_C, D_CH, self.cfg.R_r_C)
+            ia = self.att.innovation(q_TI, self.cfg.R_att)
+            verdict = classify_gate(ip.nis, ia.nis, self.cfg.reliability)
+            if not verdict.reliable:
+                self.rejections += 1
+                if self.rejections < self.cfg.max_rejections:
+                    self.pos.restore(now[0])
+                    self.att.restore(now[1])
+                    return verdict
+                verdict = Classification(True, f"re-initialised after {self.rejections} rejections ({verdict.reason})")
+                self._initialize(m, D_CH, q_TI)
+            else:
+                self.pos.update(m.r_CT_C, D_CH, self.cfg.R_r_C)
+                self.att.update(q_TI, self.cfg.R_att)
+                self.rejections = 0
+        else:
+            verdict = Classification(True, "ok (initialised)")
+            self._initialize(m, D_CH, q_TI)
+        self._replay(m.t_capture, k)
+        return verdict
+
+    def _initialize(self, m: ImageMeasurement, D_CH: np.ndarray, q_TI: np.ndarray) -> None:
+        c = self.cfg
+        P_r = D_CH.T @ c.R_r_C @ D_CH
+        self.pos.initialize(-D_CH.T @ m.r_CT_C, c.v_TC_H0, block_diag(P_r, c.sigma_v0**2 * np.eye(3)))
+        self.att.initialize(q_TI, c.omega_IT_T0, block_diag(c.R_att, c.sigma_omega0**2 * np.eye(3)))
+        self.initialized = True
+        self.rejections = 0
+
+    def _replay(self, t: float, k: int | None) -> None:
+        """Re-propagate from ``t`` (inside entry ``k``'s step) to now, rewriting the history."""
+        if k is None:
+            return
+        e = self.history[k]
+        rest = e.t + e.dt - t
+        self.pos.predict(rest, e.a_H)
+        self.att.predict(rest)
+        for j in range(k + 1, len(self.history)):
+            e = self.history[j]
+            e.pos, e.att = self.pos.snapshot(), self.att.snapshot()
+            self.pos.predict(e.dt, e.a_H)
+            self.att.predict(e.dt)
+
+    # -- outputs ------------------------------------------------------------
+    def outputs(self) -> dict[str, np.ndarray]:
+        """Estimates now, with the current inputs (only when initialised)."""
+        D_CH = _D_CH(self.q_CI, self.q_HI)
+        P_C = self.pos.covariance_C(D_CH)
+        return {
+            "r_CT_C_est": self.pos.predicted_measurement(D_CH),
+            "v_TC_C_est": self.pos.velocity_C(D_CH),
+            "q_TC_est": self.att.predicted_q_TC(self.q_CI),
+            "omega_IT_T_est": self.att.omega_IT_T.copy(),
+            "P_diag": np.concatenate([np.diag(P_C), np.diag(self.att.P)]),
+        }

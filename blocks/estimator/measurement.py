@@ -1,0 +1,160 @@
+"""One image pair -> one pose measurement: decode, front surface, stereo, ICP.
+
+Terui Fig. 4: the predicted measurement of the filters ``Y(k+1|k)`` (here the
+predicted ``q_TC`` and ``r_CT_C`` at the capture time) selects the
+front-surface model, the image region to match and ICP's pre-alignment.
+Nothing here raises on bad data: an unusable pair gives a measurement with
+``ok=False`` and the reason (the filters then coast).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from blocks.errors import PortError
+from blocks.estimator.front_surface import FrontSurfaceModel
+from blocks.estimator.icp import IcpConfig, icp
+from blocks.estimator.reliability import ReliabilityConfig, classify_icp
+from blocks.estimator.stereo import StereoConfig, stereo_points
+from blocks.imagecodec import decode_image
+
+
+@dataclass(frozen=True)
+class ImageMeasurement:
+    """ICP pose of one image pair and its diagnostics.
+
+    Attributes
+    ----------
+    t_capture : float
+        Capture time of the pair [s].
+    ok : bool
+        Checks 1-4 of :mod:`blocks.estimator.reliability` passed.
+    reason : str
+        ``"ok"`` or the first failed check.
+    r_CT_C : (3,) ndarray
+        Measured chaser->target position in {C} [m] (the prediction if not ok).
+    q_TC : (4,) ndarray
+        Measured quaternion {C}->{T}, scalar-last (the prediction if not ok).
+    n_points, n_model_points, iterations : int
+        Stereo points given to ICP, front-surface points, ICP iterations.
+    residual : float
+        ICP RMS residual [m], NaN if ICP did not run.
+    timings_ms : dict
+        Wall time of ``decode``, ``front_surface``, ``stereo``, ``icp`` [ms].
+    """
+
+    t_capture: float
+    ok: bool
+    reason: str
+    r_CT_C: np.ndarray
+    q_TC: np.ndarray
+    n_points: int = 0
+    n_model_points: int = 0
+    iterations: int = 0
+    residual: float = float("nan")
+    timings_ms: dict = field(default_factory=dict)
+
+
+class MeasurementPipeline:
+    """Stereo, front-surface model and ICP, prepared once per block.
+
+    Parameters
+    ----------
+    model : TargetModel
+        Target model in {T} (the renderer's, one source of truth).
+    rig : StereoRig
+        Camera geometry (must match the camera block).
+    stereo : StereoConfig
+        Stereo matching configuration.
+    icp_config : IcpConfig
+        ICP configuration.
+    reliability : ReliabilityConfig
+        Thresholds of checks 2-4.
+    n_model_samples, n_model_points : int
+        Model samples drawn once; front-surface points per image.
+    use_roi : bool
+        Match only the predicted target region of the left image.
+    seed : int
+        Seed of the model sampling.
+    """
+
+    def __init__(self, model: Any, rig: Any, stereo: StereoConfig, icp_config: IcpConfig,
+                 reliability: ReliabilityConfig, n_model_samples: int = 30000, n_model_points: int = 1000,
+                 use_roi: bool = True, seed: int = 0) -> None:
+        self.rig, self.stereo, self.icp_config, self.reliability = rig, stereo, icp_config, reliability
+        self.front = FrontSurfaceModel(model, n_model_samples, seed=seed)
+        self.n_model_points, self.use_roi, self.seed = int(n_model_points), bool(use_roi), int(seed)
+
+    def decode(self, img_left: Any, img_right: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Both images as (height, width) uint8 arrays; PortError naming the problem."""
+        out = []
+        for name, text in (("img_left", img_left), ("img_right", img_right)):
+            img = decode_image(text, name) if isinstance(text, (str, bytes)) else np.asarray(text)
+            if img.shape != (self.rig.height, self.rig.width):
+                raise PortError(f"{name}: image of shape {img.shape}, the rig is "
+                                f"{self.rig.height}x{self.rig.width}")
+            if img.dtype != np.uint8:
+                raise PortError(f"{name}: expected 8-bit grey, got {img.dtype}")
+            out.append(img)
+        return out[0], out[1]
+
+    def measure(self, t_capture: float, img_left: Any, img_right: Any,
+                q_TC_pred: np.ndarray, r_CT_C_pred: np.ndarray) -> ImageMeasurement:
+        """Measure the pose in one pair, pre-aligned at the predicted pose.
+
+        Parameters
+        ----------
+        t_capture : float
+            Capture time [s].
+        img_left, img_right : str or (H, W) uint8 ndarray
+            Encoded (base64 PNG) or decoded images.
+        q_TC_pred : (4,) ndarray
+            Predicted quaternion {C}->{T} at ``t_capture``.
+        r_CT_C_pred : (3,) ndarray
+            Predicted chaser->target position in {C} at ``t_capture`` [m].
+
+        Returns
+        -------
+        ImageMeasurement
+            Never raises for bad images or failed matching.
+        """
+        q0, r0 = np.asarray(q_TC_pred, float), np.asarray(r_CT_C_pred, float)
+        ms: dict[str, float] = {}
+
+        def failed(reason: str, **kw: Any) -> ImageMeasurement:
+            return ImageMeasurement(t_capture, False, reason, r0.copy(), q0.copy(), timings_ms=ms, **kw)
+
+        tic = time.perf_counter()
+        try:
+            left, right = self.decode(img_left, img_right)
+        except PortError as exc:
+            return failed(f"bad image: {exc}")
+        ms["decode"] = 1e3 * (time.perf_counter() - tic)
+
+        tic = time.perf_counter()
+        surf = self.front.visible(q0, r0, self.rig, self.n_model_points, seed=self.seed)
+        ms["front_surface"] = 1e3 * (time.perf_counter() - tic)
+        if surf.n_points < self.icp_config.min_points:
+            return failed(f"no model surface visible at the predicted pose ({surf.n_points} points)")
+
+        tic = time.perf_counter()
+        roi = surf.roi if self.use_roi else None
+        try:
+            st = stereo_points(left, right, self.rig, self.stereo, roi=roi)
+        except PortError as exc:
+            return failed(f"bad image: {exc}")
+        ms["stereo"] = 1e3 * (time.perf_counter() - tic)
+        counts = dict(n_points=st.n_points, n_model_points=surf.n_points)
+        if st.n_points == 0:
+            return failed("no stereo points (empty or untextured image)", **counts)
+
+        tic = time.perf_counter()
+        res = icp(st.points_C, surf.points_T, surf.normals_T, q0, r0, self.icp_config)
+        ms["icp"] = 1e3 * (time.perf_counter() - tic)
+        verdict = classify_icp(res.ok, res.reason, res.n_used, res.residual, self.reliability)
+        return ImageMeasurement(t_capture, verdict.reliable, verdict.reason, res.r_CT_C.copy(), res.q_TC.copy(),
+                                iterations=res.iterations, residual=float(res.residual), timings_ms=ms, **counts)
