@@ -107,15 +107,17 @@ class DynamicsBlock(Block):
         h = dt / n
         F = saturate_force(F_cmd, self._F_max)
         x, m, h_max = self.x, self.model, self._h_max
-        tau_sum = [0.0, 0.0, 0.0]
+        taus = []
         for _ in range(n):
             tau = wheel_torque(T_cmd, x[26:29], self._T_max, h_max, h)
             x = rk4_step(x, h, m, F, tau)
-            # the momentum limit is met exactly in exact arithmetic; clip the rounding
-            x = x[:26] + tuple(min(max(v, -hm), hm) for v, hm in zip(x[26:29], h_max))
-            tau_sum = [s + v for s, v in zip(tau_sum, tau)]
+            if any(abs(v) > hm for v, hm in zip(x[26:29], h_max)):
+                # the limit is met exactly in exact arithmetic; clip the rounding
+                x = x[:26] + tuple(min(max(v, -hm), hm) for v, hm in zip(x[26:29], h_max))
+            taus.append(tau)
         self.x = x
-        return self._outputs(F, tuple(s / n for s in tau_sum))
+        tau_mean = taus[0] if n == 1 else tuple(sum(c) / n for c in zip(*taus))
+        return self._outputs(F, tau_mean)
 
     # -- absolute states (for tests and plots) ------------------------------
     @property
