@@ -70,6 +70,9 @@ class IcpConfig:
     max_translation : float
         Divergence guard: largest accepted translation away from the initial
         position [m].
+    point_weight : float
+        Point-to-plane only: weight of an added point-to-point term (0 = pure
+        point-to-plane); a small value stops sliding along flat faces.
     """
 
     max_iterations: int = 40
@@ -78,10 +81,11 @@ class IcpConfig:
     gate_k: float = 5.0
     gate_floor: float = 0.05
     max_distance: float = 2.0
-    trim_fraction: float = 0.1
+    trim_fraction: float = 0.0
     min_points: int = 10
     max_rotation_deg: float = 30.0
     max_translation: float = 3.0
+    point_weight: float = 0.0
 
     def __post_init__(self) -> None:
         problems = []
@@ -153,16 +157,30 @@ def _select(d: np.ndarray, config: IcpConfig) -> np.ndarray:
     return keep
 
 
-def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray, point_weight: float) -> tuple[np.ndarray, np.ndarray]:
     """Small rotation (rotvec) and translation moving x onto the planes (y, n).
 
     Linearised ``((I + [w x]) x + t - y) . n = 0`` in the least-squares
-    sense; ``lstsq``'s minimum-norm solution leaves unobservable directions
-    (sliding along a plane) unchanged instead of blowing up.
+    sense, plus ``point_weight`` x the point-to-point residual
+    ``(I + [w x]) x + t - y``: a weak pull along the planes, so that a flat
+    face does not let the solution slide. Solved by the 6x6 normal equations;
+    ``lstsq``'s minimum-norm solution leaves unobservable directions unchanged
+    instead of blowing up.
     """
     A = np.hstack((np.cross(x, n), n))
-    b = -np.einsum("ij,ij->i", x - y, n)
-    sol, *_ = np.linalg.lstsq(A, b, rcond=1e-8)
+    e = x - y
+    b = -np.einsum("ij,ij->i", e, n)
+    H = A.T @ A
+    g = A.T @ b
+    if point_weight > 0:
+        # point term: J = [-[x]x, I], r = e; sum J^T J and -J^T r in closed form
+        sx = x.sum(axis=0)
+        xx = x.T @ x
+        Hrr = np.trace(xx) * np.eye(3) - xx
+        Hrt = np.array([[0.0, -sx[2], sx[1]], [sx[2], 0.0, -sx[0]], [-sx[1], sx[0], 0.0]])
+        H = H + point_weight * np.block([[Hrr, Hrt], [Hrt.T, len(x) * np.eye(3)]])
+        g = g + point_weight * np.concatenate((-np.cross(x, e).sum(axis=0), -e.sum(axis=0)))
+    sol, *_ = np.linalg.lstsq(H, g, rcond=1e-10)
     return sol[:3], sol[3:]
 
 
@@ -239,7 +257,7 @@ def icp(points_C: np.ndarray, model_points_T: np.ndarray, model_normals_T: np.nd
             continue
         if plane:
             best = (e, D_TC, r, (P[keep], y))
-            w, t = _plane_step(x[keep], y, Nrm[idx[keep]])
+            w, t = _plane_step(x[keep], y, Nrm[idx[keep]], config.point_weight)
             D_TC = Rotation.from_rotvec(w).as_matrix() @ D_TC
             r = r - D_TC.T @ t  # x' = R x + t  <=>  D_TC' = R D_TC, r' = r - D_CT' t
         else:

@@ -215,8 +215,8 @@ def log_filter(img: np.ndarray, sigma: float, gain: float) -> tuple[np.ndarray, 
     log : (H, W) float32 ndarray
         The raw LoG response [grey levels / px^2].
     """
-    blurred = cv2.GaussianBlur(img, (0, 0), sigma)
-    log = cv2.Laplacian(blurred.astype(np.float32), cv2.CV_32F, ksize=3)
+    blurred = cv2.GaussianBlur(img.astype(np.float32), (0, 0), sigma)  # float: no re-quantisation
+    log = cv2.Laplacian(blurred, cv2.CV_32F, ksize=3)
     out = np.clip(128.0 - gain * log, 0, 255).astype(np.uint8)
     return out, log
 
@@ -243,38 +243,36 @@ def disparity_map(left: np.ndarray, right: np.ndarray, config: StereoConfig) -> 
         left_f, right_f, log = left, right, None
     bm = _matcher(config)
     invalid_level = (config.min_disparity - 1) * 16
-    raw = bm.compute(left_f, right_f)
-    valid = raw > invalid_level
-    disp = raw.astype(np.float32) * (1.0 / 16.0)
-
+    raw = bm.compute(left_f, right_f)  # int16, 1/16 px
+    # the checks below only touch pixels BM matched (the target, not the sky)
+    v, u = np.nonzero(raw > invalid_level)
+    d16 = raw[v, u].astype(np.int32)
+    keep = np.ones(u.size, bool)
+    if config.dark_threshold > 0:
+        keep &= left[v, u] >= config.dark_threshold
     if config.lr_max_diff >= 0:
         # Right-reference disparity by the flip trick: in mirrored images the
         # right view becomes a left view with the same positive disparities.
-        raw_r = bm.compute(np.ascontiguousarray(right_f[:, ::-1]), np.ascontiguousarray(left_f[:, ::-1]))
-        raw_r = raw_r[:, ::-1]
-        disp_r = raw_r.astype(np.float32) * (1.0 / 16.0)
-        h, w = disp.shape
-        cols = np.arange(w, dtype=np.int32)[None, :]
-        ur = np.clip(np.rint(cols - disp).astype(np.int32), 0, w - 1)
-        d_r = np.take_along_axis(disp_r, ur, axis=1)
-        ok_r = np.take_along_axis(raw_r, ur, axis=1) > invalid_level
-        valid &= ok_r & (np.abs(disp - d_r) <= config.lr_max_diff)
-
+        raw_r = bm.compute(np.ascontiguousarray(right_f[:, ::-1]), np.ascontiguousarray(left_f[:, ::-1]))[:, ::-1]
+        ur = u - ((d16 + 8) >> 4)  # nearest right pixel u - d
+        inside = ur >= 0
+        d_r = np.full(u.size, invalid_level, np.int32)
+        d_r[inside] = raw_r[v[inside], ur[inside]]
+        keep &= (d_r > invalid_level) & (np.abs(d16 - d_r) <= 16.0 * config.lr_max_diff)
     if config.log_energy_min > 0:
         if log is None:
             _, log = log_filter(left, config.log_sigma, 1.0)
         energy = cv2.blur(np.abs(log), (config.window, config.window))
-        valid &= energy >= config.log_energy_min
-    if config.dark_threshold > 0:
-        valid &= left >= config.dark_threshold
-
-    disp[~valid] = 0.0
+        keep &= energy[v, u] >= config.log_energy_min
+    disp = np.zeros(raw.shape, np.float32)
+    disp[v[keep], u[keep]] = d16[keep] * (1.0 / 16.0)
     if config.median_ksize:
         # Median over the map with invalid = 0: isolated matches surrounded by
         # failures are pulled to 0 and dropped (speckle removal).
         med = cv2.medianBlur(disp, config.median_ksize)
-        keep = valid & (med >= max(config.min_disparity, 0) + 0.5)
-        disp = np.where(keep, med, 0.0).astype(np.float32)
+        med[disp == 0] = 0.0
+        med[med < max(config.min_disparity, 0) + 0.5] = 0.0
+        disp = med
     return disp
 
 

@@ -144,3 +144,41 @@ def test_icp_divergence_guard():
 def test_icp_config_validation_lists_problems():
     with pytest.raises(ParameterError, match="variant.*trim_fraction"):
         IcpConfig(variant="plane", trim_fraction=1.5)
+
+
+@pytest.fixture(scope="module")
+def rendered_cases():
+    """20 rendered poses at ~18 m: truth, a 10 deg / 0.5 m wrong start, the stereo points."""
+    render = pytest.importorskip("renderer.render")
+    from blocks.estimator.stereo import StereoConfig, stereo_points
+
+    ren = render.Renderer()
+    rig = ren.rig
+    surface = FrontSurfaceModel(ren.target, 30000)
+    rng = np.random.default_rng(1)
+    cases = []
+    for k in range(20):
+        q = Rotation.from_rotvec(rng.normal(size=3) * 0.25).as_quat()
+        r = R_DEFAULT + rng.normal(size=3) * [0.6, 0.7, 0.6]
+        sun = np.array([rng.normal() * 0.5, 1.0, rng.normal() * 0.5])
+        fr = ren.render(r, q, sun / np.linalg.norm(sun), frame=k)
+        q0, r0 = _perturbed(rng, q, r, 10.0, 0.5)
+        st = stereo_points(fr.left, fr.right, rig, StereoConfig(), roi=surface.visible(q0, r0, rig, 10).roi)
+        cases.append((q, r, q0, r0, st.points_C))
+    return rig, surface, cases
+
+
+@pytest.mark.parametrize("variant,passes", [("point_to_plane", 1), ("point_to_plane", 2), ("point_to_point", 1)])
+def test_icp_on_rendered_stereo_points(rendered_cases, variant, passes):
+    rig, surface, cases = rendered_cases
+    cfg = IcpConfig(variant=variant) if variant == "point_to_plane" else \
+        IcpConfig(variant=variant, tolerance=1e-5, max_iterations=100)
+    rot_err, pos_err = [], []
+    for q, r, q0, r0, P in cases:
+        res, _ = register(P, surface, rig, q0, r0, cfg, passes=passes)
+        assert res.ok, res.reason
+        rot_err.append(np.degrees(angle_between(res.q_TC, q)))
+        pos_err.append(np.linalg.norm(res.r_CT_C - r))
+    # measured (bench/bench_icp.py): medians 0.5-0.8 deg / 0.04-0.08 m, worst 2.2 deg / 0.28 m
+    assert np.median(rot_err) <= 1.0 and np.median(pos_err) <= 0.1, (rot_err, pos_err)
+    assert max(rot_err) <= 3.0 and max(pos_err) <= 0.4, (rot_err, pos_err)
