@@ -110,10 +110,11 @@ class VisionEstimatorBlock(Block):
         self.fusion.advance(float(t), float(dt))
         return self._outputs()
 
-    def coerce_inputs(self, raw: Mapping[str, Any]) -> dict[str, Any]:
+    @classmethod
+    def coerce_inputs(cls, raw: Mapping[str, Any]) -> dict[str, Any]:
         """Inputs in block form without the finiteness check (flags, not errors)."""
         out = {}
-        for port in self.spec.inputs:
+        for port in cls.spec.inputs:
             try:
                 out[port.name] = coerce(port, raw[port.name], check_finite=False) if port.name in raw \
                     else port.default_value()

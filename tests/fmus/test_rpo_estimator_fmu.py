@@ -1,0 +1,118 @@
+"""The estimator FMU: in-process checks, and a built, validated .fmu under FMPy
+that gives the block's estimate from a rendered pair and flags bad images."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from blocks.estimator.block import VisionEstimatorBlock
+from renderer.block import CameraBlock
+
+FMU_SCRIPT = "rpo_estimator_fmu.py"
+POSE = {"r_CT_C": np.array([0.0, -18.0, 0.0]), "q_TC": np.array([0.0, 0.0, 0.0348995, 0.9993908]),
+        "sun_C": np.array([0.2, 0.9, 0.3]) / np.linalg.norm([0.2, 0.9, 0.3])}
+START = {"r_CT_C0[1]": 0.2, "r_CT_C0[2]": -18.3, "q_TC0[3]": 0.0, "q_TC0[4]": 1.0}
+
+
+@pytest.fixture(scope="module")
+def pair():
+    y = CameraBlock().initialize(0.0, POSE)
+    return y["img_left"], y["img_right"]
+
+
+@pytest.fixture(scope="module")
+def block_outputs(pair):
+    params = {"r_CT_C0": [0.2, -18.3, 0.0], "q_TC0": [0.0, 0.0, 0.0, 1.0]}
+    u = {"img_left": pair[0], "img_right": pair[1], "frame_count": 1, "t_capture": 0.0}
+    return VisionEstimatorBlock(params).initialize(0.0, u)
+
+
+@pytest.fixture(scope="module")
+def estimator_fmu(fmu_dir):
+    from fmus.build import FMU_DIR, build_fmu
+
+    return build_fmu(FMU_DIR / FMU_SCRIPT, fmu_dir)
+
+
+def test_in_process_matches_block_and_tolerates_nan(pair, block_outputs):
+    from fmus.rpo_estimator_fmu import RpoEstimator
+
+    fmu = RpoEstimator(instance_name="est", resources=".")
+    for n in ("img_left", "frame_count", "q_CI[4]", "r_CT_C_est[3]", "P_diag[12]", "est_valid", "latency_s",
+              "I_T[9]"):
+        assert n in fmu._values
+    fmu._values.update({"img_left": pair[0], "img_right": pair[1], "frame_count": 1, **START})
+    fmu.setup_experiment(0.0, None, None)
+    fmu.exit_initialization_mode()
+    got = np.array([fmu._values[f"r_CT_C_est[{i}]"] for i in (1, 2, 3)])
+    np.testing.assert_allclose(got, block_outputs["r_CT_C_est"], rtol=1e-12)
+    assert fmu._values["meas_reliable"] is True
+    fmu._values["q_CI[1]"] = float("nan")
+    fmu._values["frame_count"] = 2
+    assert fmu.do_step(0.0, 0.5) is True  # flagged, not an FMI error
+    assert fmu._values["meas_reliable"] is False and fmu._values["images_processed"] == 2
+    assert all(np.isfinite(fmu._values[f"r_CT_C_est[{i}]"]) for i in (1, 2, 3))
+
+
+@pytest.mark.fmu
+def test_built_fmu_validates(estimator_fmu):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(estimator_fmu)) == []
+
+
+@pytest.mark.fmu
+def test_built_fmu_estimates_like_the_block_and_flags_corrupt_images(estimator_fmu, pair, block_outputs, tmp_path):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(estimator_fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(estimator_fmu), tmp_path / "x"),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="est")
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([vr[k] for k in START], list(START.values()))
+        fmu.setString([vr["img_left"], vr["img_right"]], list(pair))
+        fmu.setInteger([vr["frame_count"]], [1])
+        fmu.exitInitializationMode()
+        r0 = fmu.getReal([vr[f"r_CT_C_est[{i}]"] for i in (1, 2, 3)])
+        ok0 = fmu.getBoolean([vr["meas_reliable"], vr["est_valid"]])
+        fmu.setString([vr["img_left"]], ["%%% not an image"])
+        fmu.setInteger([vr["frame_count"]], [2])
+        fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.5)  # raises on fmi2Discard/Error
+        ok1 = fmu.getBoolean([vr["meas_reliable"]])
+        n1 = fmu.getInteger([vr["images_processed"], vr["n_points"]])
+        fmu.terminate()
+    finally:
+        # keep pythonfmu's library loaded (see tests/fmus/test_rpo_camera_fmu.py)
+        fmu.fmi2FreeInstance(fmu.component)
+    np.testing.assert_allclose(r0, block_outputs["r_CT_C_est"], rtol=1e-12)
+    assert ok0 == [True, True]
+    assert ok1 == [False] and n1[0] == 2
+
+
+@pytest.mark.fmu
+def test_built_fmu_bad_parameter_is_reported_by_name(estimator_fmu, capfd, tmp_path):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(estimator_fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(estimator_fmu), tmp_path / "y"),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="est")
+    fmu.instantiate(loggingOn=True)
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([vr["m_C"]], [-1.0])
+        try:
+            fmu.exitInitializationMode()
+        except Exception:  # FMPy raises on fmi2Error in some versions; the log is what counts
+            pass
+    finally:
+        fmu.fmi2FreeInstance(fmu.component)
+    assert "m_C must be > 0, got -1.0" in capfd.readouterr().out
