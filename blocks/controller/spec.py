@@ -73,11 +73,11 @@ SPEC = BlockSpec(
         Param("alpha_p", "m/s2", 1, 0.012, "position reaching gain alpha_p, eq. 6", positive=True),
         Param("eps_p", "m/s", 1, 0.06, "position boundary layer eps_p, eq. 6", positive=True),
         # Attitude gains: double pole at -0.3 1/s (settling ~19 s); alpha_a max(I)
-        # = 3.6 mN m stays under the 5 mN m wheel torque.
+        # = 4.2 mN m is 85 % of the 5 mN m wheel torque.
         Param("k_a1", "rad/s", 1, 0.3, "LOS-error slope k_a1, eq. 11", positive=True),
         Param("k_a2", "rad/s", 1, 0.3, "roll (about LOS) slope k_a2, eq. 11", positive=True),
-        Param("alpha_a", "rad/s2", 1, 0.08, "attitude reaching gain alpha_a, eq. 10", positive=True),
-        Param("eps_a", "rad/s", 1, 0.1333, "attitude boundary layer eps_a, eq. 10", positive=True),
+        Param("alpha_a", "rad/s2", 1, 0.094, "attitude reaching gain alpha_a, eq. 10", positive=True),
+        Param("eps_a", "rad/s", 1, 0.1567, "attitude boundary layer eps_a, eq. 10", positive=True),
         # Six one-sided cold-gas thrusters of the micro-satellite class (10-100 mN);
         # the same 50 mN per axis as the dynamics block's thrust_max.
         Param("thr_F_max", "N", 1, 0.05, "maximum force of each of the six thrusters", positive=True),

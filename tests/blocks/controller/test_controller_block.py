@@ -51,7 +51,7 @@ def test_hand_case_eq6_to_eq16():
     assert y["theta_LOS"] == pytest.approx(theta, abs=1e-12)
     S_a = 0.3 * math.sin(theta / 2) * np.array([-1.0, 0, 0])
     np.testing.assert_allclose(y["S_a"], S_a, atol=1e-12)
-    T = -0.08 * np.array([0.040, 0.035, 0.045]) * S_a / (np.linalg.norm(S_a) + 0.1333)
+    T = -0.094 * np.array([0.040, 0.035, 0.045]) * S_a / (np.linalg.norm(S_a) + 0.1567)
     np.testing.assert_allclose(y["T_C"], T, atol=1e-15)
     # T_x > 0 turns the boresight -Y_C towards -Z_C: where the target is
     assert Rotation.from_rotvec([0.1, 0, 0]).apply([0, -1.0, 0])[2] < 0
@@ -63,7 +63,7 @@ def test_saturation_bounds_force_and_torque():
     y = ctrl.initialize(0.0, u)
     assert np.linalg.norm(y["F_C"]) <= 0.012 * 3.59 + 1e-12          # |F| < alpha_p m (eq. 6)
     assert np.linalg.norm(y["F_C"]) > 0.99 * 0.012 * 3.59
-    assert np.all(np.abs(y["T_C"]) <= 0.08 * np.array([0.040, 0.035, 0.045]) + 1e-15)
+    assert np.all(np.abs(y["T_C"]) <= 0.094 * np.array([0.040, 0.035, 0.045]) + 1e-15)
     # a small thruster clips the force per axis
     y = ControllerBlock({"thr_F_max": 0.01}).initialize(0.0, u)
     assert np.abs(y["F_C"]).max() == pytest.approx(0.01)

@@ -1,0 +1,268 @@
+"""Control design of the sliding-mode laws with python-control.
+
+Linear models: the Clohessy-Wiltshire (CW) relative motion in {H} and the
+chaser's small-angle rigid-body attitude, as :class:`control.StateSpace`.
+Inside the boundary layer (``|S| << eps``) eqs. 6 and 10 are linear PD laws,
+
+    F = -(alpha_p m / eps_p) (v_e + k_p r_e)
+    T = -(alpha_a I / eps_a) (omega_e + k_a1 q_e,vec),  q_e,vec ~ phi / 2,
+
+so the closed loop has the characteristic polynomials
+``s^2 + c_p s + c_p k_p`` and ``s^2 + c_a s + c_a k_a1 / 2`` per axis
+(``c = alpha / eps``, plus the small CW terms). The worked example places a
+double pole at ``-p`` (critical damping, no overshoot into the target):
+``c_p = 2p, k_p = p/2`` and ``c_a = 2p_a, k_a1 = p_a``. The reaching gain
+``alpha`` comes from the actuator limit: ``alpha_p m`` and
+``alpha_a max(I)`` are at most 85 % of the thruster force and wheel torque,
+the rest is left for the feedforward and the other axes.
+
+Run ``python -m blocks.controller.design`` for the worked example: it prints
+the gains, poles, margins and settling times and writes
+``docs/img/control_design_step.png``. See docs/control-design.md.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import control
+import numpy as np
+from scipy.optimize import brentq
+
+#: ``x`` with ``(1 + x) e^-x = 0.02``: 2 % settling of a double pole from rest, ``t_s = X_2PC / p``.
+X_2PC = brentq(lambda x: (1.0 + x) * math.exp(-x) - 0.02, 1.0, 20.0)
+MU_EARTH = 3.986004418e14  # m^3/s^2, the value blocks.dynamics uses
+R_EARTH = 6378137.0        # m
+
+
+def mean_motion(altitude_m: float = 500e3) -> float:
+    """Mean motion ``n = sqrt(mu / a^3)`` [rad/s] of a circular orbit."""
+    return math.sqrt(MU_EARTH / (R_EARTH + altitude_m) ** 3)
+
+
+def cw_model(n: float, m: float) -> control.StateSpace:
+    """CW relative motion: state ``[r_TC_H, v_TC_H]``, input ``F_H`` [N].
+
+    Parameters
+    ----------
+    n : float
+        Mean motion of the target's circular orbit [rad/s].
+    m : float
+        Chaser mass [kg].
+
+    Returns
+    -------
+    control.StateSpace
+        6 states (position [m], Hill-frame velocity [m/s] in {H}: X radial,
+        Y along-track, Z orbit normal), 3 inputs (force in {H}), full-state
+        output.
+    """
+    A = np.zeros((6, 6))
+    A[:3, 3:] = np.eye(3)
+    A[3, 0], A[5, 2] = 3.0 * n * n, -n * n
+    A[3, 4], A[4, 3] = 2.0 * n, -2.0 * n
+    B = np.vstack([np.zeros((3, 3)), np.eye(3) / m])
+    return control.ss(A, B, np.eye(6), np.zeros((6, 3)), name="cw",
+                      states=[f"r{i}" for i in "xyz"] + [f"v{i}" for i in "xyz"], inputs=["Fx", "Fy", "Fz"])
+
+
+def attitude_model(I_C) -> control.StateSpace:
+    """Small-angle rigid body: state ``[phi, omega]`` in {C}, input ``T_C`` [N m].
+
+    ``phi`` is the rotation vector of the chaser away from its reference
+    [rad]; gyroscopic coupling is second order about rest and left out.
+    """
+    I_C = np.asarray(I_C, dtype=float)
+    A = np.zeros((6, 6))
+    A[:3, 3:] = np.eye(3)
+    B = np.vstack([np.zeros((3, 3)), np.diag(1.0 / I_C)])
+    return control.ss(A, B, np.eye(6), np.zeros((6, 3)), name="attitude")
+
+
+def position_gain(params: dict, n: float = 0.0) -> np.ndarray:
+    """State feedback ``F = -K x`` of eq. 6 inside its boundary layer.
+
+    With a target holding the Hill attitude (``omega_IT = n Z``) eq. 9's
+    inertial velocity error is ``v_H + n Z x r_e``, hence the ``[n Z x]`` term.
+
+    Returns
+    -------
+    (3, 6) ndarray
+        ``K = (alpha_p m / eps_p) [k_p I + [n Z x], I]`` [N/m, N s/m].
+    """
+    c = params["alpha_p"] * params["m_C"] / params["eps_p"]
+    wx = np.array([[0.0, -n, 0.0], [n, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    return c * np.hstack([params["k_p"] * np.eye(3) + wx, np.eye(3)])
+
+
+def attitude_gain(params: dict) -> np.ndarray:
+    """State feedback ``T = -K [phi, omega]`` of eq. 10 (``q_vec ~ phi/2``)."""
+    c = params["alpha_a"] * np.asarray(params["I_C"], dtype=float) / params["eps_a"]
+    return np.hstack([np.diag(c * params["k_a1"] / 2.0), np.diag(c)])
+
+
+def closed_loop(plant: control.StateSpace, K: np.ndarray) -> control.StateSpace:
+    """``x' = (A - B K) x`` with full-state output."""
+    return control.feedback(plant, control.ss(np.zeros((0, 0)), np.zeros((0, 6)), np.zeros((3, 0)), K))
+
+
+def loop_margins(plant: control.StateSpace, K: np.ndarray, channel: int) -> tuple[float, float, float]:
+    """Gain margin, phase margin [deg] and crossover [rad/s] at one input.
+
+    The loop is broken at input ``channel`` with the other channels closed.
+    """
+    others = [j for j in range(K.shape[0]) if j != channel]
+    A_j = plant.A - plant.B[:, others] @ K[others]
+    L = control.ss(A_j, plant.B[:, [channel]], K[[channel]], 0.0)
+    gm, pm, _, wc = control.margin(L)
+    return float(gm), float(pm), float(wc)
+
+
+def settling_time(t: np.ndarray, err: np.ndarray, band: float = 0.02) -> float:
+    """Last time ``|err|`` is outside ``band * |err(0)|`` [s]."""
+    outside = np.flatnonzero(np.abs(err) > band * abs(err[0]))
+    return float(t[min(outside[-1] + 1, len(t) - 1)]) if outside.size else float(t[0])
+
+
+def predicted_settling(sys_cl: control.StateSpace, x0, axis: int, t_end: float, dt: float = 0.1) -> float:
+    """2 % settling time of state ``axis`` of the linear loop from ``x0`` [s]."""
+    t = np.arange(0.0, t_end + dt / 2, dt)
+    resp = control.initial_response(sys_cl, T=t, X0=np.asarray(x0, dtype=float))
+    return settling_time(resp.time, resp.outputs[axis])
+
+
+def _round_sig(x: float, digits: int) -> float:
+    return float(f"{x:.{digits}g}")
+
+
+def _pole_for(settling: float) -> float:
+    """Double-pole magnitude for a 2 % settling time, rounded *up* to one digit."""
+    p = X_2PC / settling
+    scale = 10.0 ** math.floor(math.log10(p))
+    return round(math.ceil(p / scale - 1e-9) * scale, 12)
+
+
+def design_position_gains(settling_s: float, F_max: float, m: float, share: float = 0.85) -> dict:
+    """``k_p, alpha_p, eps_p`` for a settling time and a thruster limit.
+
+    Parameters
+    ----------
+    settling_s : float
+        Required 2 % settling time of a small position error [s].
+    F_max : float
+        Thruster force per axis [N].
+    m : float
+        Chaser mass [kg].
+    share : float
+        Share of ``F_max`` given to the sliding-mode term, the rest is left
+        for the feedforward.
+
+    Returns
+    -------
+    dict
+        ``{"k_p", "alpha_p", "eps_p"}``: double pole at ``-p`` (``p`` rounded
+        up to one digit, so the settling time is met), ``alpha_p`` the force
+        share over the mass (two digits), ``eps_p = alpha_p / (2 p)``.
+    """
+    p = _pole_for(settling_s)
+    alpha = _round_sig(share * F_max / m, 2)
+    return {"k_p": p / 2.0, "alpha_p": alpha, "eps_p": _round_sig(alpha / (2.0 * p), 4)}
+
+
+def design_attitude_gains(settling_s: float, T_max: float, I_C, share: float = 0.85) -> dict:
+    """``k_a1, k_a2, alpha_a, eps_a`` for a settling time and a wheel torque.
+
+    Same rule as :func:`design_position_gains` with ``q_vec ~ phi/2``:
+    ``k_a1 = k_a2 = p``, ``eps_a = alpha_a / (2 p)``, ``alpha_a max(I) =
+    share * T_max``.
+    """
+    p = _pole_for(settling_s)
+    alpha = _round_sig(share * T_max / float(np.max(I_C)), 2)
+    return {"k_a1": p, "k_a2": p, "alpha_a": alpha, "eps_a": _round_sig(alpha / (2.0 * p), 4)}
+
+
+def worked_example(settling_pos_s: float = 60.0, settling_att_s: float = 20.0, F_max: float = 0.05,
+                   T_max: float = 5e-3, m: float = 3.59, I_C=(0.040, 0.035, 0.045)) -> dict:
+    """The scenario's controller parameters from its requirements.
+
+    Requirements: a small position error settles (2 %) within 60 s, a small
+    pointing error within 20 s, with 50 mN thrusters, 5 mN m wheels, the
+    3.59 kg chaser. Returns a dict of ControllerBlock parameters.
+    """
+    params = {"m_C": m, "I_C": list(I_C), "thr_F_max": F_max, "T_max": [T_max] * 3}
+    params.update(design_position_gains(settling_pos_s, F_max, m))
+    params.update(design_attitude_gains(settling_att_s, T_max, I_C))
+    return params
+
+
+def analyse(params: dict, n: float, dt: float = 0.1) -> dict:
+    """Poles (continuous and ZOH-discrete at ``dt``), margins, settling times."""
+    pos_ol, att_ol = cw_model(n, params["m_C"]), attitude_model(params["I_C"])
+    Kp, Ka = position_gain(params, n), attitude_gain(params)
+    pos_cl, att_cl = closed_loop(pos_ol, Kp), closed_loop(att_ol, Ka)
+    pos_d = control.c2d(pos_ol, dt, "zoh")
+    return {
+        "pos_poles": np.sort_complex(pos_cl.poles()),
+        "att_poles": np.sort_complex(att_cl.poles()),
+        "pos_poles_discrete_as_s": np.sort_complex(np.log(np.linalg.eigvals(pos_d.A - pos_d.B @ Kp)) / dt),
+        "pos_margins": [loop_margins(pos_ol, Kp, j) for j in range(3)],
+        "att_margins": [loop_margins(att_ol, Ka, j) for j in range(3)],
+        "pos_settling_s": predicted_settling(pos_cl, [0, 0, 0.5, 0, 0, 0], 2, 300.0),
+        "att_settling_s": predicted_settling(att_cl, [0.02, 0, 0, 0, 0, 0], 0, 100.0),
+        "pos_cl": pos_cl,
+        "att_cl": att_cl,
+    }
+
+
+def main(out_png: Path | None = None) -> dict:
+    """Print the worked example and write its step-response plot."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from blocks.controller.design_sim import simulate_offset
+
+    n = mean_motion()
+    params = worked_example()
+    res = analyse(params, n)
+    print("controller parameters (scenario):", {k: v for k, v in params.items()})
+    print(f"mean motion n = {n:.6g} rad/s")
+    print("position poles [1/s]:", np.round(res["pos_poles"], 5))
+    print("position poles, ZOH at 0.1 s, as s [1/s]:", np.round(res["pos_poles_discrete_as_s"], 5))
+    print("attitude poles [1/s]:", np.round(res["att_poles"], 5))
+    for name in ("pos_margins", "att_margins"):
+        for axis, (gm, pm, wc) in zip("xyz", res[name]):
+            # gm < 1: the phase crosses -180 deg only below the crossover (double
+            # integrator / CW radial instability): the gain may be *lowered* by gm
+            # and raised without bound.
+            print(f"{name} {axis}: gain may fall to {gm:.2g}x, rise without limit; phase margin {pm:.1f} deg "
+                  f"at {wc:.3g} rad/s (delay margin {np.radians(pm) / wc:.2f} s)")
+    sim_p, sim_a = simulate_offset(params, "position"), simulate_offset(params, "attitude")
+    print(f"position 2% settling: linear {res['pos_settling_s']:.1f} s, simulated {sim_p['settling_s']:.1f} s")
+    print(f"attitude 2% settling: linear {res['att_settling_s']:.1f} s, simulated {sim_a['settling_s']:.1f} s")
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
+    t = np.arange(0.0, 200.0, 0.1)
+    lin = control.initial_response(res["pos_cl"], T=t, X0=[0, 0, 0.5, 0, 0, 0])
+    ax[0].plot(lin.time, lin.outputs[2], label="linear CW + PD (python-control)")
+    ax[0].plot(sim_p["t"], sim_p["err"], "--", label="DynamicsBlock + ControllerBlock")
+    ax[0].set(xlabel="t [s]", ylabel="z error [m]", title=f"position, settling {sim_p['settling_s']:.0f} s")
+    t = np.arange(0.0, 60.0, 0.1)
+    lin = control.initial_response(res["att_cl"], T=t, X0=[0.02, 0, 0, 0, 0, 0])
+    ax[1].plot(lin.time, np.degrees(lin.outputs[0]), label="linear rigid body + PD")
+    ax[1].plot(sim_a["t"], np.degrees(sim_a["err"]), "--", label="DynamicsBlock + ControllerBlock")
+    ax[1].set(xlabel="t [s]", ylabel="LOS angle [deg]", title=f"attitude, settling {sim_a['settling_s']:.0f} s")
+    for a in ax:
+        a.grid(True)
+        a.legend()
+    fig.tight_layout()
+    out_png = Path(out_png or Path(__file__).resolve().parents[2] / "docs" / "img" / "control_design_step.png")
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_png, dpi=110)
+    print("wrote", out_png)
+    return params
+
+
+if __name__ == "__main__":
+    main()
