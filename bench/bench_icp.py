@@ -64,6 +64,12 @@ def main(n_poses: int = 20, deg: float = 10.0, metres: float = 0.5) -> None:
           f"{np.median([len(c[4]) for c in cases]):.0f} stereo points, 1000 model points")
     print(f"{'variant':42s} {'ms':>5s} {'x p2p':>6s} {'iter':>5s} {'rot med/p90/max deg':>20s} "
           f"{'pos med/p90/max m':>20s} {'fail':>5s}")
+    t_fs = []
+    for q, r, q0, r0, P in cases:
+        t0 = time.perf_counter()
+        fsm.visible(q0, r0, rig, 1000)
+        t_fs.append((time.perf_counter() - t0) * 1e3)
+    print(f"front surface alone (30000 samples -> 1000 visible, both cameras): {np.median(t_fs):.1f} ms")
     base = None
     for name, (cfg, passes) in VARIANTS.items():
         ms, its, er, et, fail = [], [], [], [], 0

@@ -70,7 +70,7 @@ def main(n_poses: int = 6, repeats: int = 5) -> None:
         "BM LoG s0.7 g0.5 + LR + median + gate": (StereoConfig(prefilter="log"), False),
         "BM LoG s1.0 g4 + LR + median + gate": (StereoConfig(prefilter="log", log_sigma=1.0, log_gain=4.0), False),
         "BM normalized + LR + median + gate": (StereoConfig(prefilter="normalized"), False),
-        "BM xsobel + LoG-energy mask 2.0": (StereoConfig(log_energy_min=2.0), False),
+        "BM xsobel + LoG-energy mask 15": (StereoConfig(log_energy_min=15.0), False),
         "StereoSGBM 5x5 + gate (baseline)": (None, False),
     }
     # interleaved (repeat, pair, variant) so machine noise hits every variant alike
