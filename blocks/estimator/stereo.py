@@ -314,9 +314,19 @@ def _roi_slices(roi: Any, config: StereoConfig, shape: tuple[int, int]) -> tuple
         return None
     half = config.window // 2
     dmax = config.min_disparity + config.num_disparities
-    cu0, cu1 = max(u0 - dmax - half - 1, 0), min(u1 + dmax + half + 1, w)
-    cv0, cv1 = max(v0 - half - 1, 0), min(v1 + half + 1, h)
+    cu0, cu1 = _at_least(u0 - dmax - half - 1, u1 + dmax + half + 1, dmax + config.window + 2, w)
+    cv0, cv1 = _at_least(v0 - half - 1, v1 + half + 1, config.window + 2, h)
     return slice(cv0, cv1), slice(cu0, cu1), slice(v0, v1), slice(u0, u1)
+
+
+def _at_least(a: int, b: int, size: int, n: int) -> tuple[int, int]:
+    # [a, b) clipped to [0, n) and grown to ``size`` (StereoBM refuses crops
+    # smaller than its window and search range, e.g. at an image corner)
+    a, b = max(a, 0), min(b, n)
+    if b - a < size:
+        a = max(min(a, n - size), 0)
+        b = min(a + size, n)
+    return a, b
 
 
 def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoConfig = StereoConfig(),
@@ -354,6 +364,9 @@ def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoC
     left = check_image("img_left", left, rig)
     right = check_image("img_right", right, rig)
     shape = left.shape
+    if shape[1] < config.num_disparities + config.window + 2 or shape[0] < config.window + 2:
+        raise ParameterError(f"stereo: image {shape[1]}x{shape[0]} px too small for window {config.window} "
+                             f"and {config.num_disparities} disparities")
     if roi is None:
         disp = disparity_map(left, right, config)
     else:

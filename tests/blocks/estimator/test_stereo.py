@@ -101,6 +101,11 @@ def test_roi_matches_full_frame_inside(tilted_plane):
     same = np.isclose(part.disparity[inside], full.disparity[inside])
     assert same.mean() > 0.99
     assert stereo_points(left, right, RIG, StereoConfig(), roi=(700, 0, 800, 10)).n_points == 0
+    # tiny ROIs at the corners (crops smaller than BM's window and search range) still work
+    for corner in [(620, 470, 640, 480), (-10, -10, 5, 5), (0, 300, 30, 301), (300, 0, 301, 3)]:
+        res = stereo_points(left, right, RIG, StereoConfig(), roi=corner)
+        u0, v0, u1, v1 = corner
+        assert np.all((res.pixels >= [u0, v0]) & (res.pixels < [u1, v1]))
 
 
 def test_lr_check_and_depth_gate_remove_outliers():
