@@ -1,0 +1,69 @@
+"""Benchmark: ms per 640x480 stereo pair (images + depth), both back ends, codec.
+
+    python bench/bench_renderer.py [--n 21]
+
+Prints the start-up cost (import + kernel load/compile, first pair), the
+median ms per pair for the numba rasteriser (chosen) and the embree ray
+caster (alternative) in the same process, their ratio, and the base64-PNG
+encode/decode cost per image. Set OMP_WAIT_POLICY=PASSIVE (done by the
+renderer) and compare numbers only within one run: the machines are noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import numpy as np  # noqa: E402
+
+POSE = (np.array([0.0, -18.0, 0.0]), np.array([0.05, 0.1, 0.02, 0.99]), np.array([0.3, 1.0, 0.5]))
+
+
+def _median_ms(fn, n: int) -> float:
+    times = []
+    for i in range(n):
+        t = time.perf_counter()
+        fn(i)
+        times.append(time.perf_counter() - t)
+    return 1e3 * float(np.median(times))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--n", type=int, default=21, help="repetitions (median)")
+    n = ap.parse_args(argv).n
+
+    t0 = time.perf_counter()
+    from blocks.imagecodec import decode_image, encode_image
+    from renderer.render import Renderer
+    raster = Renderer(backend="raster")
+    t1 = time.perf_counter()
+    first = raster.render(*POSE, frame=0)
+    t2 = time.perf_counter()
+    print(f"start-up: import + kernel load {1e3 * (t1 - t0):.0f} ms, first pair {1e3 * (t2 - t1):.0f} ms "
+          f"(numba cache warm if ~<1 s; cold compile is ~10 s)")
+    rays = Renderer(target=raster.target, backend="rays")
+    rays.render(*POSE, frame=0)
+
+    ms_raster = _median_ms(lambda i: raster.render(*POSE, frame=i), n)
+    ms_rays = _median_ms(lambda i: rays.render(*POSE, frame=i), n)
+    ms_raster2 = _median_ms(lambda i: raster.render(*POSE, frame=i), n)  # again: drift check
+    print(f"numba z-buffer + shadow map : {ms_raster:6.1f} ms/pair (repeat {ms_raster2:.1f})")
+    print(f"embree rays in bbox + shadow: {ms_rays:6.1f} ms/pair")
+    print(f"ratio rays / raster         : {ms_rays / min(ms_raster, ms_raster2):.2f}")
+
+    text = encode_image(first.left)
+    ms_enc = _median_ms(lambda i: encode_image(first.left), n)
+    ms_dec = _median_ms(lambda i: decode_image(text), n)
+    print(f"encode base64 PNG           : {ms_enc:6.2f} ms/image ({len(text) / 1024:.0f} KiB of text)")
+    print(f"decode base64 PNG           : {ms_dec:6.2f} ms/image")
+    print(f"target fraction of image    : {first.mask.mean():.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
