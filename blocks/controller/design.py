@@ -237,7 +237,8 @@ def main(out_png: Path | None = None) -> dict:
             # gm < 1: the phase crosses -180 deg only below the crossover (double
             # integrator / CW radial instability): the gain may be *lowered* by gm
             # and raised without bound.
-            print(f"{name} {axis}: gain may fall to {gm:.2g}x, rise without limit; phase margin {pm:.1f} deg "
+            low = "no -180 deg crossing" if not np.isfinite(gm) else f"gain may fall to {gm:.2g}x"
+            print(f"{name} {axis}: {low}, rise without limit; phase margin {pm:.1f} deg "
                   f"at {wc:.3g} rad/s (delay margin {np.radians(pm) / wc:.2f} s)")
     sim_p, sim_a = simulate_offset(params, "position"), simulate_offset(params, "attitude")
     print(f"position 2% settling: linear {res['pos_settling_s']:.1f} s, simulated {sim_p['settling_s']:.1f} s")

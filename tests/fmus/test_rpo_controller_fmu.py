@@ -72,3 +72,33 @@ def test_built_fmu_bad_parameter_is_reported_by_name(controller_fmu, capfd):
     finally:
         slave.freeInstance()
     assert "eps_p must be > 0, got 0.0" in capfd.readouterr().out
+
+
+@pytest.mark.fmu
+def test_truth_loop_through_the_master_matches_plain_blocks(controller_fmu, fmu_dir):
+    """Dynamics FMU -> controller FMU -> dynamics FMU in systems.master, 60 s at 0.1 s."""
+    master = pytest.importorskip("systems.master.run")
+    from blocks.dynamics import DynamicsBlock
+    from fmus.build import FMU_DIR, build_fmu
+    from systems.structure import SystemStructure
+
+    dyn_fmu = build_fmu(FMU_DIR / "rpo_dynamics_fmu.py", fmu_dir)
+    r0 = [0.3, 18.2, -0.2]
+    s = SystemStructure("truth_loop", base_step=0.1, stop_time=60.0)
+    s.add("dynamics", dyn_fmu, 0.1, **{f"r_TC_H0[{i + 1}]": v for i, v in enumerate(r0)})
+    s.add("controller", controller_fmu, 0.1)
+    for name in ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T", "omega_IC_C"):
+        s.connect(f"dynamics.{name}", f"controller.{name}")
+    for name in ("F_C", "T_C"):
+        s.connect(f"controller.{name}", f"dynamics.{name}")
+    res = master.simulate_system(s, 60.0, record=["dynamics.r_TC_H", "controller.F_C"])
+    r_fmu = np.column_stack([res.samples[f"dynamics.r_TC_H[{i}]"] for i in (1, 2, 3)])
+    # the same loop in plain Python (Gauss-Seidel: dynamics first)
+    dyn, ctl = DynamicsBlock({"r_TC_H0": r0}), ControllerBlock()
+    y = dyn.initialize(0.0, {"F_C": np.zeros(3), "T_C": np.zeros(3)})
+    c = ctl.initialize(0.0, y)
+    for i in range(600):
+        y = dyn.step(i * 0.1, 0.1, {"F_C": c["F_C"], "T_C": c["T_C"]})
+        c = ctl.step(i * 0.1, 0.1, y)
+    np.testing.assert_allclose(r_fmu[-1], y["r_TC_H"], atol=1e-9)
+    assert np.linalg.norm(r_fmu[-1] - r_fmu[0]) > 0.1  # it moved towards the station

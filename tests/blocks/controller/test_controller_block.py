@@ -124,3 +124,13 @@ def test_step_uses_guidance_at_end_of_step():
     ctrl = ControllerBlock()
     y = ctrl.step(399.9, 0.1, POINTING)
     np.testing.assert_allclose(y["r_req_T"], ctrl.table.reference(400.0)[0])
+
+
+def test_docs_variable_table_is_current():
+    from pathlib import Path
+
+    from blocks.controller import SPEC
+
+    text = (Path(__file__).resolve().parents[3] / "docs" / "blocks" / "controller.md").read_text()
+    table = text.split("<!-- table:begin -->\n")[1].split("<!-- table:end -->")[0].strip()
+    assert table == SPEC.markdown_table(), "docs/blocks/controller.md table is stale"
