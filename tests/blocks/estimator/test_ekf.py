@@ -11,7 +11,7 @@ from scipy.stats import chi2
 
 from blocks.estimator.ekf import AttitudeFilter, PositionFilter, attitude_error
 from blocks.estimator.models import (
-    cw_discrete, euler_rhs, mean_motion, propagate_attitude, van_loan,
+    cw_discrete, euler_rhs, expm, mean_motion, propagate_attitude, van_loan,
 )
 from blocks.frames import quat_rate, skew
 
@@ -40,6 +40,14 @@ def test_cw_transition_matches_closed_form():
         -n * s * z + c * vz,
     ])
     np.testing.assert_allclose(Phi @ x0, ref, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("scale", [1e-3, 0.3, 2.0, 40.0])
+def test_expm_matches_scipy(scale):
+    from scipy.linalg import expm as scipy_expm
+
+    M = scale * np.random.default_rng(1).normal(size=(12, 12))
+    np.testing.assert_allclose(expm(M), scipy_expm(M), rtol=1e-11, atol=1e-13 * np.abs(scipy_expm(M)).max())
 
 
 def test_van_loan_double_integrator():
