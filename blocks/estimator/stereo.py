@@ -304,7 +304,7 @@ def _empty(shape: tuple[int, int]) -> StereoResult:
                         np.zeros(shape, bool), 0)
 
 
-def _roi_slices(roi: Any, config: StereoConfig, shape: tuple[int, int]) -> tuple[slice, slice, slice, slice] | None:
+def _roi_slices(roi: Any, config: StereoConfig, shape: tuple[int, int]) -> tuple | None:
     # The crop keeps every column BM needs: the search runs dmax to the left
     # of a left pixel, the flipped (right-reference) search dmax to the right.
     h, w = shape
@@ -316,7 +316,7 @@ def _roi_slices(roi: Any, config: StereoConfig, shape: tuple[int, int]) -> tuple
     dmax = config.min_disparity + config.num_disparities
     cu0, cu1 = _at_least(u0 - dmax - half - 1, u1 + dmax + half + 1, dmax + config.window + 2, w)
     cv0, cv1 = _at_least(v0 - half - 1, v1 + half + 1, config.window + 2, h)
-    return slice(cv0, cv1), slice(cu0, cu1), slice(v0, v1), slice(u0, u1)
+    return slice(cv0, cv1), slice(cu0, cu1), (v0, v1), (u0, u1)
 
 
 def _at_least(a: int, b: int, size: int, n: int) -> tuple[int, int]:
@@ -373,12 +373,10 @@ def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoC
         sl = _roi_slices(roi, config, shape)
         if sl is None:
             return _empty(shape)
-        rows, cols, keep_rows, keep_cols = sl
+        rows, cols, (v0, v1), (u0, u1) = sl
+        crop = disparity_map(left[rows, cols], right[rows, cols], config)
         disp = np.zeros(shape, np.float32)
-        disp[rows, cols] = disparity_map(left[rows, cols], right[rows, cols], config)
-        inside = np.zeros(shape, bool)
-        inside[keep_rows, keep_cols] = True
-        disp[~inside] = 0.0
+        disp[v0:v1, u0:u1] = crop[v0 - rows.start:v1 - rows.start, u0 - cols.start:u1 - cols.start]
 
     v, u = np.nonzero(disp > 0)
     d = disp[v, u].astype(float)
