@@ -83,6 +83,14 @@ class Slave:
     def close(self) -> None:
         """Terminate (if initialised) and free the instance; never raises."""
         try:
+            if self._state in ("initializing", "stepping") and any(v.type == "String" for v in self.variables.values()):
+                # pythonfmu keeps the bytes of the last getString alive in a buffer that its
+                # destructor releases outside the GIL; an empty getString empties that buffer
+                # under the GIL first (observed: rare segfaults at a later garbage collection)
+                self._fmu.getString([])
+        except Exception:  # noqa: BLE001 - closing must go on whatever the FMU says
+            pass
+        try:
             if self._state in ("initializing", "stepping"):
                 self._fmu.terminate()
         except Exception:  # noqa: BLE001 - closing must go on whatever the FMU says
