@@ -98,6 +98,7 @@ class VisionEstimatorBlock(Block):
         self.pending: list[ImageMeasurement] = []
         self.last: ImageMeasurement | None = None
         self.reliable = False
+        self.last_reason = ""
         self.images = 0
         self.good = {"q_CI": np.array([0.0, 0.0, 0.0, 1.0]), "q_HI": np.array([0.0, 0.0, 0.0, 1.0]),
                      "F_C": np.zeros(3)}

@@ -64,7 +64,8 @@ def _run():
             visible = next_visible
         log.append((t + STEP, np.linalg.norm(ye["r_CT_C_est"] - yd["r_CT_C"]),
                     np.degrees(angle_between(ye["q_TC_est"], yd["q_TC"])), ye["est_valid"],
-                    np.linalg.norm(ye["omega_IT_T_est"] - yd["omega_IT_T"])))
+                    np.linalg.norm(ye["omega_IT_T_est"] - yd["omega_IT_T"]),
+                    np.linalg.norm(ye["v_TC_C_est"] - yd["v_TC_C"]), np.linalg.norm(yd["v_TC_C"])))
     return np.array(log, dtype=float), classes
 
 
@@ -75,7 +76,7 @@ def scenario():
 
 def test_scenario_a_converges_within_limits(scenario):
     log, classes = scenario
-    t, e_r, e_att, valid, e_w = log.T
+    t, e_r, e_att, valid, e_w, e_v, v = log.T
     # Convergence: images arrive 5 s after capture (camera timing), so the pairs
     # captured at 0, 5, 10 and 15 s are fused by t = 20 s; the first two fix the
     # rate (paper Fig. 8), the next ones bring its error below 0.05 deg/s. Before
@@ -85,6 +86,8 @@ def test_scenario_a_converges_within_limits(scenario):
     assert np.max(e_r[after]) <= 0.2, f"position error up to {np.max(e_r[after]):.3f} m after 20 s"
     assert np.all(valid[after] == 1.0)
     assert np.median(e_w[after]) < np.deg2rad(0.1)  # rate to better than 0.1 deg/s
+    # v_TC_C is the inertial derivative: ~n * 18.7 m = 0.02 m/s while holding station in {H}
+    assert np.median(v) > 0.015 and np.median(e_v[after]) < 0.003
 
 
 def test_scenario_a_classifies_every_image(scenario):
