@@ -18,12 +18,12 @@ resolved to the integrator's accuracy instead of to ``eps * 7e6 m``.
 
 Why a hand-written fixed-step RK4 and not ``scipy.integrate.solve_ivp``: the
 master steps this block every 0.1 s with new inputs, so the integrator
-restarts each step; ``solve_ivp`` costs ~1 ms per such call (its set-up, step
-size selection and per-call numpy overhead; measured in
-``bench/bench_dynamics_direct.py``), 30x the whole budget. One RK4 step of
-0.1 s on this smooth problem (orbit period ~5700 s, body rates <~0.1 rad/s)
-is accurate to ~1e-9 m over an orbit (measured against DOP853, see
-``docs/blocks/dynamics.md``).
+restarts each step; one ``solve_ivp`` call per step costs 250-430 µs (RK45 or
+DOP853 at rtol 1e-10: set-up, step-size selection, numpy overhead; measured in
+``bench/bench_dynamics_direct.py``), 5-7x this whole block step. One RK4 step
+of 0.1 s on this smooth problem (orbit period ~5700 s, body rates <~0.15 rad/s)
+is accurate to ~2.5e-6 m on the relative position over a whole orbit
+(measured against DOP853, see ``docs/blocks/dynamics.md``).
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ def derivative(x: State, m: Model, F_C: Vec, tau_C: Vec) -> State:
 
     Parameters
     ----------
-    x : tuple of 29 float
+    x : sequence of 29 float
         State (layout in the module docstring).
     m : Model
         Constants.
@@ -108,11 +108,12 @@ def rk4_step(x: State, h: float, m: Model, F_C: Vec, tau_C: Vec) -> State:
     The quaternions are renormalised afterwards (RK4 drifts off the unit
     sphere by ~(omega h)^5 per step).
     """
+    # stages as lists: derivative() only indexes them, and tuple() would cost a copy each
     k1 = derivative(x, m, F_C, tau_C)
     hh = 0.5 * h
-    k2 = derivative(tuple([a + hh * b for a, b in zip(x, k1)]), m, F_C, tau_C)
-    k3 = derivative(tuple([a + hh * b for a, b in zip(x, k2)]), m, F_C, tau_C)
-    k4 = derivative(tuple([a + h * b for a, b in zip(x, k3)]), m, F_C, tau_C)
+    k2 = derivative([a + hh * b for a, b in zip(x, k1)], m, F_C, tau_C)
+    k3 = derivative([a + hh * b for a, b in zip(x, k2)], m, F_C, tau_C)
+    k4 = derivative([a + h * b for a, b in zip(x, k3)], m, F_C, tau_C)
     h6 = h / 6.0
     y = [a + h6 * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4)]
     for i in (12, 19):
