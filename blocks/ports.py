@@ -14,7 +14,9 @@ Values cross a block boundary as plain Python: a ``real`` port of size 1 is a
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, ClassVar, Mapping
 
 import numpy as np
@@ -40,7 +42,7 @@ class _Declared:
         if self.kind != "real" and self.size != 1:
             raise ValueError(f"port {self.name}: only real ports may be vectors")
 
-    @property
+    @cached_property
     def fmi_names(self) -> list[str]:
         """FMI scalar variable names (structured ``name[i]`` for vectors)."""
         if self.size == 1:
@@ -120,6 +122,11 @@ def coerce(port: Port | Param, value: Any, check_finite: bool = True) -> Any:
     PortError
         Wrong size, not convertible, or (for reals) not finite.
     """
+    if port.kind == "real" and port.size == 1 and type(value) is float:
+        # fast path: most scalar inputs arrive as floats from the FMU wrapper
+        if check_finite and not math.isfinite(value):
+            raise PortError(f"{port.name}: not finite: {value}")
+        return value
     if port.kind == "string":
         if isinstance(value, bytes):
             value = value.decode()
@@ -139,7 +146,7 @@ def coerce(port: Port | Param, value: Any, check_finite: bool = True) -> Any:
         raise PortError(f"{port.name}: expected {port.size} real value(s), got {value!r}") from None
     if arr.size != port.size:
         raise PortError(f"{port.name}: expected {port.size} value(s), got {arr.size}")
-    if check_finite and not np.all(np.isfinite(arr)):
+    if check_finite and not math.isfinite(arr.sum()):  # one sum: NaN/inf anywhere propagates
         raise PortError(f"{port.name}: not finite: {arr.tolist()}")
     return float(arr[0]) if port.size == 1 else arr.copy()
 

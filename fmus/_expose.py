@@ -43,7 +43,10 @@ class BlockFmu(Fmi2Slave):
         super().__init__(**kwargs)
         spec = self.block_class.spec
         self.description = spec.doc
-        self._values: dict[str, Any] = {}
+        self._values: dict[str, Any] = {}  # parameters and inputs, by FMI scalar name
+        # outputs stay in the block's own form and are converted only when a
+        # master reads them: a step then costs no per-element Python work
+        self._out: dict[str, Any] = {p.name: p.default_value() for p in spec.outputs}
         self._t0 = 0.0
         self.block: Block | None = None
         self._init_error: str | None = None
@@ -58,20 +61,26 @@ class BlockFmu(Fmi2Slave):
     def _register(self, port: Port, causality: Fmi2Causality, variability: Fmi2Variability) -> None:
         default = port.default_value()
         elements = np.atleast_1d(default) if port.kind == "real" else [default]
-        for name, start in zip(port.fmi_names, elements):
-            self._values[name] = _scalar(port, start)
+        for index, (name, start) in enumerate(zip(port.fmi_names, elements)):
             kwargs = dict(causality=causality, variability=variability,
-                          description=f"[{port.unit}] {port.description}",
-                          getter=self._getter(name), setter=self._setter(name))
+                          description=f"[{port.unit}] {port.description}", start=_scalar(port, start))
             if causality == Fmi2Causality.output:
                 # outputs start at the declared default ("exact"), so the model
                 # description needs no InitialUnknowns dependency list
-                kwargs["initial"] = Fmi2Initial.exact
-            kwargs["start"] = self._values[name]
+                kwargs.update(initial=Fmi2Initial.exact, getter=self._output_getter(port, index))
+            else:
+                self._values[name] = kwargs["start"]
+                kwargs.update(getter=self._getter(name), setter=self._setter(name))
             self.register_variable(_VARIABLE[port.kind](name, **kwargs))
 
     def _getter(self, name: str):
         return lambda: self._values[name]
+
+    def _output_getter(self, port: Port, index: int):
+        name = port.name
+        if port.kind == "real" and port.size > 1:
+            return lambda: float(self._out[name][index])
+        return lambda: _scalar(port, self._out[name])
 
     def _setter(self, name: str):
         def set_value(value: Any) -> None:
@@ -80,18 +89,15 @@ class BlockFmu(Fmi2Slave):
 
     # -- values between FMI scalars and block ports -----------------------
     def _gather(self, ports: tuple[Port, ...]) -> dict[str, Any]:
-        out = {}
-        for port in ports:
-            vals = [self._values[n] for n in port.fmi_names]
-            out[port.name] = np.array(vals, dtype=float) if port.size > 1 else vals[0]
-        return out
+        values = self._values
+        return {p.name: np.array([values[n] for n in p.fmi_names], dtype=float) if p.size > 1
+                else values[p.fmi_names[0]] for p in ports}
 
     def _scatter(self, values: dict[str, Any]) -> None:
-        for port in self.block_class.spec.outputs:
-            value = values[port.name]
-            elements = np.atleast_1d(value) if port.kind == "real" else [value]
-            for name, v in zip(port.fmi_names, elements):
-                self._values[name] = _scalar(port, v)
+        missing = self._out.keys() - values.keys()
+        if missing:
+            raise RpoError(f"block {self.block_class.spec.name} returned no value for {sorted(missing)}")
+        self._out = values
 
     # -- FMI life cycle ---------------------------------------------------
     def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:

@@ -49,9 +49,9 @@ def free_drift_report(structure, result, out_dir: Path) -> None:
     plt = figure()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     for i, axis in enumerate("XYZ"):
-        ax1.plot(t, r[:, i], label=f"{axis}_H")
-    ax1.set_xlabel("time [s]"), ax1.set_ylabel("r_TC_H [m]"), ax1.legend(), ax1.grid(True)
-    ax1.set_title("chaser relative to target, Hill frame")
+        ax1.plot(t, 100 * (r[:, i] - r[0, i]), label=f"{axis}_H")
+    ax1.set_xlabel("time [s]"), ax1.set_ylabel("r_TC_H(t) - r_TC_H(0) [cm]"), ax1.legend(), ax1.grid(True)
+    ax1.set_title("drift from the release point, Hill frame")
     ax2.plot(r[:, 1], r[:, 0]), ax2.plot(r[0, 1], r[0, 0], "go", label="release")
     ax2.set_xlabel("Y_H along-track [m]"), ax2.set_ylabel("X_H radial [m]"), ax2.grid(True), ax2.legend()
     ax2.set_title("path in the orbit plane")

@@ -38,6 +38,7 @@ class Transfers:
         self.latest: dict[str, dict[str, list[Any]]] = {n: {k: [] for k in TYPES} for n in slaves}
         self.version: dict[str, int] = {n: 0 for n in slaves}
         self.routes: dict[str, list[_Route]] = defaultdict(list)
+        self._out_kinds: dict[str, list[tuple[str, list[int]]]] = {}
         index: dict[tuple[str, str], int] = {}
         for con in connections:
             src, dst = slaves[con.src], slaves[con.dst]
@@ -56,8 +57,11 @@ class Transfers:
 
     def read_outputs(self, name: str) -> dict[str, list[Any]]:
         """Read a slave's connected outputs (call after it stepped)."""
+        kinds = self._out_kinds.get(name)
+        if kinds is None:
+            kinds = self._out_kinds[name] = [(k, vrs) for k, vrs in self.out_vrs[name].items() if vrs]
         slave = self.slaves[name]
-        return {k: slave.get_typed(k, vrs) for k, vrs in self.out_vrs[name].items() if vrs}
+        return {k: slave.get_typed(k, vrs) for k, vrs in kinds}
 
     def publish(self, name: str, values: dict[str, list[Any]]) -> None:
         """Make ``values`` the latest outputs of ``name``."""

@@ -32,7 +32,7 @@ import numpy as np
 from systems.errors import SystemStructureError
 from systems.master.connections import TYPES, Transfers
 from systems.master.observers import CsvWriter, MemoryRecorder, Observer, ProgressBar
-from systems.master.scheduler import due, gauss_seidel_order, tick_count
+from systems.master.scheduler import gauss_seidel_order, tick_count
 from systems.master.slaves import Slave, open_slaves
 from systems.structure import SystemStructure, vector_elements
 
@@ -114,6 +114,7 @@ def simulate_system(structure: SystemStructure, stop_time: float | None = None, 
         order = gauss_seidel_order([c.name for c in structure.components], transfers.sources_of())
         recorder = _Recording(slaves, record)
         cpu = {name: 0.0 for name in slaves}
+        schedule = [(name, decimation[name]) for name in order]
         for w in watchers:
             w.on_start(recorder.columns, t0, t0 + n_ticks * h0)
         ok, message = False, ""
@@ -124,17 +125,17 @@ def simulate_system(structure: SystemStructure, stop_time: float | None = None, 
                 if n % k_out == 0:
                     _sample(watchers, t, recorder.read())
                 pending = []
-                for name in order:
-                    if not due(n, decimation[name]):
+                for name, k in schedule:
+                    if n % k:
                         continue
                     c0 = time.perf_counter()
-                    h = min(decimation[name], n_ticks - n) * h0
+                    h = min(k, n_ticks - n) * h0
                     transfers.feed(name)
                     slaves[name].do_step(t, h)
                     values = transfers.read_outputs(name)
                     for w in step_watchers:
                         w.on_step(name, t + h, slaves[name])
-                    if all(m.keep_publish(name, t, t + h) for m in manipulators):
+                    if not manipulators or all(m.keep_publish(name, t, t + h) for m in manipulators):
                         if algorithm == "jacobi":
                             pending.append((name, values))
                         else:
