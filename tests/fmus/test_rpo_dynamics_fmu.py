@@ -41,13 +41,14 @@ def test_in_process_variables_and_nan_input():
     from fmus.rpo_dynamics_fmu import RpoDynamics
 
     fmu = RpoDynamics(instance_name="dyn", resources=".")
+    vrs = {v.name: v.value_reference for v in fmu.vars.values()}
     for n in ("F_C[1]", "T_C[3]", "r_TC_H[2]", "q_TC[4]", "omega_gyro_C[3]", "j2_on", "gyro_seed", "I_T[9]"):
-        assert n in fmu._values
+        assert n in vrs
     fmu.setup_experiment(0.0, None, None)
     fmu.exit_initialization_mode()
-    assert fmu._values["r_TC_H[2]"] == pytest.approx(18.0)
+    assert fmu.get_real([vrs["r_TC_H[2]"], vrs["r_CT_C[2]"]]) == pytest.approx([18.0, -18.0])
     assert fmu.do_step(0.0, 0.1) is True
-    fmu._values["F_C[2]"] = float("nan")
+    fmu.set_real([vrs["F_C[2]"]], [float("nan")])
     assert fmu.do_step(0.1, 0.1) is False  # logged, reported as fmi2Discard
 
 
