@@ -25,7 +25,8 @@ def saturate_force(F_C: Vec, F_max: Vec) -> Vec:
     tuple of 3 float
         Applied force in {C} [N], ``clip(F_C, -F_max, F_max)``.
     """
-    return tuple(min(max(f, -m), m) for f, m in zip(F_C, F_max))
+    return (min(max(F_C[0], -F_max[0]), F_max[0]), min(max(F_C[1], -F_max[1]), F_max[1]),
+            min(max(F_C[2], -F_max[2]), F_max[2]))
 
 
 def wheel_torque(T_C: Vec, h_C: Vec, T_max: Vec, h_max: Vec, dt: float) -> Vec:

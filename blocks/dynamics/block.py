@@ -111,7 +111,7 @@ class DynamicsBlock(Block):
         for _ in range(n):
             tau = wheel_torque(T_cmd, x[26:29], self._T_max, h_max, h)
             x = rk4_step(x, h, m, F, tau)
-            if any(abs(v) > hm for v, hm in zip(x[26:29], h_max)):
+            if abs(x[26]) > h_max[0] or abs(x[27]) > h_max[1] or abs(x[28]) > h_max[2]:
                 # the limit is met exactly in exact arithmetic; clip the rounding
                 x = x[:26] + tuple(min(max(v, -hm), hm) for v, hm in zip(x[26:29], h_max))
             taus.append(tau)
@@ -156,17 +156,26 @@ class DynamicsBlock(Block):
         wx, _, wz = w_IH
         v_H = (v_H[0] + wz * r_H[1], v_H[1] - wz * r_H[0] + wx * r_H[2], v_H[2] - wx * r_H[1])
         r_C = mat_vec(D_CI, dr)
-        arr = np.array
-        return {
-            "r_TC_H": arr(r_H), "v_TC_H": arr(v_H),
-            "r_CT_C": -arr(r_C), "v_TC_C": arr(mat_vec(D_CI, dv)),
-            "q_TI": arr(canonical(q_TI)), "omega_IT_T": arr(w_T),
-            "q_CI": arr(canonical(q_CI)), "omega_IC_C": arr(w_C),
-            "q_TC": arr(compose_inv(q_TI, q_CI)), "q_HI": arr(quat_from_rows(D_HI)),
-            "sun_C": arr(mat_vec(D_CI, self._sun_I)), "sun_T": arr(mat_vec(dcm_rows(q_TI), self._sun_I)),
-            "omega_gyro_C": self.gyro.measure(w_C), "h_wheels_C": arr(x[26:29]),
-            "F_applied_C": arr(F), "T_applied_C": arr(tau),
-        }
+        # one array for all outputs, handed out as slices (16 separate arrays cost 3x more)
+        flat = np.array((
+            *r_H, *v_H, -r_C[0], -r_C[1], -r_C[2], *mat_vec(D_CI, dv),
+            *canonical(q_TI), *w_T, *canonical(q_CI), *w_C,
+            *compose_inv(q_TI, q_CI), *quat_from_rows(D_HI),
+            *mat_vec(D_CI, self._sun_I), *mat_vec(dcm_rows(q_TI), self._sun_I),
+            *self.gyro.measure(w_C), *x[26:29], *F, *tau))
+        return {name: flat[a:b] for name, a, b in _OUTPUT_SLICES}
+
+
+def _slices() -> tuple[tuple[str, int, int], ...]:
+    out, a = [], 0
+    for p in SPEC.outputs:
+        out.append((p.name, a, a + p.size))
+        a += p.size
+    return tuple(out)
+
+
+# the order of the values in _outputs follows SPEC.outputs (a test checks every port)
+_OUTPUT_SLICES = _slices()
 
 
 def _vec3(u: Mapping[str, Any], name: str, t: float) -> tuple[float, float, float]:

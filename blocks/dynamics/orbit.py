@@ -66,17 +66,6 @@ def differential_gravity(rT: tuple[float, float, float], dr: tuple[float, float,
                          j2_on: bool) -> tuple[float, float, float]:
     """Gravity at the chaser minus gravity at the target, without cancellation.
 
-    The two-body part ``-mu (r_C/|r_C|^3 - r_T/|r_T|^3)`` is rewritten so no
-    two nearly equal numbers are subtracted (Battin §8.4)::
-
-        s = |r_C|^2 - |r_T|^2 = 2 r_T.dr + dr.dr
-        1/|r_C|^3 - 1/|r_T|^3 = -s (r_T^2 + r_T r_C + r_C^2) / ((r_T + r_C) r_C^3 r_T^3)
-
-    Differencing naively loses ~eps*|g| = 2e-15 m/s^2 against a differential
-    of ~4e-5 m/s^2 at 18 m; small, but this form costs nothing more. The J2
-    part is differenced directly: |a_J2| ~ 1e-2 m/s^2, so the rounding error
-    (~3e-18 m/s^2) is 1e-11 of its 18 m differential (~1.5e-7 m/s^2).
-
     Parameters
     ----------
     rT : tuple of 3 float
@@ -89,25 +78,58 @@ def differential_gravity(rT: tuple[float, float, float], dr: tuple[float, float,
     Returns
     -------
     tuple of 3 float
-        ``g(r_C) - g(r_T)`` in {I} [m/s^2].
+        ``g(r_C) - g(r_T)`` in {I} [m/s^2] (see :func:`gravity_pair`).
     """
-    x, y, z = rT
-    dx, dy, dz = dr
+    return gravity_pair(*rT, *dr, j2_on)[3:]
+
+
+def gravity_pair(x: float, y: float, z: float, dx: float, dy: float, dz: float,
+                 j2_on: bool) -> tuple[float, float, float, float, float, float]:
+    """Gravity at the target and its difference at the chaser, in one pass.
+
+    The two-body part of the difference, ``-mu (r_C/|r_C|^3 - r_T/|r_T|^3)``,
+    is rewritten so no two nearly equal numbers are subtracted (Battin §8.4)::
+
+        s = |r_C|^2 - |r_T|^2 = 2 r_T.dr + dr.dr
+        1/|r_C|^3 - 1/|r_T|^3 = -s (r_T^2 + r_T r_C + r_C^2) / ((r_T + r_C) r_C^3 r_T^3)
+
+    Differencing naively loses ~eps*|g| = 2e-15 m/s^2 against a differential
+    of ~4e-5 m/s^2 at 18 m; small, but this form costs nothing more. The J2
+    part is differenced directly: |a_J2| ~ 1e-2 m/s^2, so the rounding error
+    (~3e-18 m/s^2) is 1e-11 of its 18 m differential (~1.5e-7 m/s^2).
+
+    Parameters
+    ----------
+    x, y, z : float
+        Target position in {I} [m].
+    dx, dy, dz : float
+        Chaser minus target position, ``r_C - r_T``, in {I} [m].
+    j2_on : bool
+        Include the J2 term.
+
+    Returns
+    -------
+    tuple of 6 float
+        ``g(r_T)`` then ``g(r_C) - g(r_T)``, in {I} [m/s^2].
+    """
     rt2 = x * x + y * y + z * z
     s = 2.0 * (x * dx + y * dy + z * dz) + dx * dx + dy * dy + dz * dz
     rc2 = rt2 + s
     rt = math.sqrt(rt2)
     rc = math.sqrt(rc2)
     rc3 = rc2 * rc
-    dinv3 = -s * (rt2 + rt * rc + rc2) / ((rt + rc) * rc3 * rt2 * rt)
+    rt3 = rt2 * rt
+    k = -MU / rt3
+    dinv3 = -s * (rt2 + rt * rc + rc2) / ((rt + rc) * rc3 * rt3)
     gx = -MU * (dx / rc3 + x * dinv3)
     gy = -MU * (dy / rc3 + y * dinv3)
     gz = -MU * (dz / rc3 + z * dinv3)
-    if j2_on:
-        ax, ay, az = j2_acceleration(x + dx, y + dy, z + dz)
-        bx, by, bz = j2_acceleration(x, y, z)
-        gx, gy, gz = gx + (ax - bx), gy + (ay - by), gz + (az - bz)
-    return gx, gy, gz
+    if not j2_on:
+        return k * x, k * y, k * z, gx, gy, gz
+    bx, by, bz = j2_acceleration(x, y, z)
+    ax, ay, az = j2_acceleration(x + dx, y + dy, z + dz)
+    return (k * x + bx, k * y + by, k * z + bz,
+            gx + (ax - bx), gy + (ay - by), gz + (az - bz))
 
 
 def elements_to_inertial(a: float, ecc: float, inc: float, raan: float, argp: float,

@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass
 
 from blocks.dynamics.attitude import euler_rates
-from blocks.dynamics.orbit import differential_gravity, gravity
+from blocks.dynamics.orbit import gravity_pair
 from blocks.dynamics.rotation_kernels import dcm_rows, mat_t_vec, quat_rate
 
 State = tuple[float, ...]
@@ -82,10 +82,7 @@ def derivative(x: State, m: Model, F_C: Vec, tau_C: Vec) -> State:
     tuple of 29 float
         ``dx/dt``.
     """
-    rT = (x[0], x[1], x[2])
-    dr = (x[6], x[7], x[8])
-    aT = gravity(x[0], x[1], x[2], m.j2_on)
-    dg = differential_gravity(rT, dr, m.j2_on)
+    ax, ay, az, gx, gy, gz = gravity_pair(x[0], x[1], x[2], x[6], x[7], x[8], m.j2_on)
     q_CI = (x[19], x[20], x[21], x[22])
     # thrust: {C} -> {I} with D_IC = D_CI^T at this stage's attitude
     fx, fy, fz = mat_t_vec(dcm_rows(q_CI), F_C)
@@ -93,8 +90,8 @@ def derivative(x: State, m: Model, F_C: Vec, tau_C: Vec) -> State:
     w_T = (x[16], x[17], x[18])
     w_C = (x[23], x[24], x[25])
     h_C = (x[26], x[27], x[28])
-    return (x[3], x[4], x[5], aT[0], aT[1], aT[2],
-            x[9], x[10], x[11], dg[0] + k * fx, dg[1] + k * fy, dg[2] + k * fz,
+    return (x[3], x[4], x[5], ax, ay, az,
+            x[9], x[10], x[11], gx + k * fx, gy + k * fy, gz + k * fz,
             *quat_rate((x[12], x[13], x[14], x[15]), w_T),
             *euler_rates(w_T, m.I_T, m.I_T_inv, ZERO3, ZERO3),
             *quat_rate(q_CI, w_C),

@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 from blocks.dynamics import DynamicsBlock
 from blocks.dynamics.orbit import (J2, MU, R_E, differential_gravity, elements_to_inertial, gravity,
-                                   hill_frame, j2_acceleration)
+                                   gravity_pair, hill_frame, j2_acceleration)
 
 
 def _potential(r):
@@ -26,6 +26,8 @@ def test_gravity_is_the_gradient_of_the_potential():
     grad = np.array([(_potential(r + h * e) - _potential(r - h * e)) / (2 * h) for e in np.eye(3)])
     np.testing.assert_allclose(gravity(*r, True), grad, atol=3e-8)
     np.testing.assert_allclose(np.subtract(gravity(*r, True), gravity(*r, False)), j2_acceleration(*r), atol=1e-15)
+    for j2 in (False, True):
+        np.testing.assert_allclose(gravity_pair(*r, 1.0, 2.0, 3.0, j2)[:3], gravity(*r, j2), rtol=1e-15)
 
 
 @pytest.mark.parametrize("dr", [(0.0, 18.0, 0.0), (3e-3, -1e-3, 2e-3), (250.0, -1200.0, 40.0)])
