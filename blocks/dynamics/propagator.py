@@ -20,7 +20,7 @@ Why a hand-written fixed-step RK4 and not ``scipy.integrate.solve_ivp``: the
 master steps this block every 0.1 s with new inputs, so the integrator
 restarts each step; one ``solve_ivp`` call per step costs 250-430 µs (RK45 or
 DOP853 at rtol 1e-10: set-up, step-size selection, numpy overhead; measured in
-``bench/bench_dynamics_direct.py``), 5-7x this whole block step. One RK4 step
+``bench/bench_dynamics_direct.py``), 5-9x this whole block step. One RK4 step
 of 0.1 s on this smooth problem (orbit period ~5700 s, body rates <~0.15 rad/s)
 is accurate to ~2.5e-6 m on the relative position over a whole orbit
 (measured against DOP853, see ``docs/blocks/dynamics.md``).
