@@ -87,6 +87,25 @@ class BlockFmu(Fmi2Slave):
             self._values[name] = value
         return set_value
 
+    # -- in-process access by FMI name (tests, debugging) --------------------
+    def variable_names(self) -> list[str]:
+        """Every FMI scalar variable name, in value-reference order."""
+        return [v.name for v in self.vars.values()]
+
+    def value(self, name: str) -> Any:
+        """Current value of an FMI variable, as a master would read it."""
+        return self._by_name(name).getter()
+
+    def set_value(self, name: str, value: Any) -> None:
+        """Set an input or parameter, as a master would."""
+        self._by_name(name).setter(value)
+
+    def _by_name(self, name: str):
+        for var in self.vars.values():
+            if var.name == name:
+                return var
+        raise KeyError(f"{self.instance_name} has no variable {name!r}")
+
     # -- values between FMI scalars and block ports -----------------------
     def _gather(self, ports: tuple[Port, ...]) -> dict[str, Any]:
         values = self._values

@@ -78,11 +78,18 @@ class CameraBlock(Block):
     def initialize(self, t0: float, u: dict[str, Any]) -> dict[str, Any]:
         """Reset the counter and take the first picture at ``t0``."""
         self.frame_count = 0
-        return self._capture(t0, u)
+        self._last = self._capture(t0, u)
+        return self._last
 
     def step(self, t: float, dt: float, u: dict[str, Any]) -> dict[str, Any]:
-        """Picture of the pose held over ``[t, t + dt]``, captured at ``t``."""
-        return self._capture(t, u)
+        """Picture of the pose held over ``[t, t + dt]``, captured at ``t``.
+
+        The step that starts at the capture time of the picture already taken
+        (the first step, at ``t0``) keeps that picture: one picture per instant.
+        """
+        if abs(t - self._last["t_capture"]) > 1e-9:
+            self._last = self._capture(t, u)
+        return self._last
 
     def _capture(self, t: float, u: dict[str, Any]) -> dict[str, Any]:
         frame = self.renderer.render(u["r_CT_C"], u["q_TC"], u["sun_C"], frame=self.frame_count)

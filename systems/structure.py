@@ -69,6 +69,10 @@ class SystemStructure:
     connections: list[Connection] = field(default_factory=list)
     start_time: float = 0.0
     stop_time: float | None = None
+    # Order in which FMUs leave initialisation mode; empty: the Gauss-Seidel
+    # stepping order. A loop needs it when the component that starts the
+    # stepping (a sensor sampling the plant) must see the plant's initial state.
+    initialization_order: list[str] = field(default_factory=list)
 
     # -- building -----------------------------------------------------------
     def add(self, name: str, fmu: str | Path, step: float | None = None, **params: Any) -> Component:
@@ -126,6 +130,8 @@ class SystemStructure:
                 problems.append(f"component name {comp.name!r} used twice")
             seen.add(comp.name)
             problems.extend(self._component_problems(comp))
+        if self.initialization_order and sorted(self.initialization_order) != sorted(seen):
+            problems.append(f"initialization order {self.initialization_order} must name every component once")
         if not problems:
             problems.extend(self._connection_problems())
         if problems:

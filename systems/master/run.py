@@ -4,9 +4,10 @@ Semantics (see :mod:`systems.master.scheduler` for the ordering rules):
 
 1. Every FMU is instantiated, its parameters and input start values set,
    ``setupExperiment(t0)`` called.
-2. Initialisation, in Gauss-Seidel order: each FMU enters initialisation mode,
-   receives the outputs of the FMUs already initialised, leaves it; its
-   outputs are read and published.
+2. Initialisation, in the system's initialisation order (default: the
+   Gauss-Seidel order): each FMU enters initialisation mode, receives the
+   outputs of the FMUs already initialised, leaves it; its outputs are read
+   and published.
 3. Tick ``n = 0 .. N-1`` (``t = t0 + n*h0``): the values at ``t`` are
    recorded when ``t`` is on the output grid; then each due component, in
    order, gets its inputs (only from sources that published since) and does
@@ -119,7 +120,7 @@ def simulate_system(structure: SystemStructure, stop_time: float | None = None, 
             w.on_start(recorder.columns, t0, t0 + n_ticks * h0)
         ok, message = False, ""
         try:
-            _initialize(slaves, order, transfers, t0)
+            _initialize(slaves, structure.initialization_order or order, transfers, t0)
             for n in range(n_ticks):
                 t = t0 + n * h0
                 if n % k_out == 0:

@@ -10,7 +10,7 @@ from typing import Any
 from lxml import etree
 
 from systems.errors import SystemStructureError
-from systems.ssp.xml import NS, OSP_ANNOTATION, parse, q
+from systems.ssp.xml import NS, OSP_ANNOTATION, RPO_ANNOTATION, parse, q
 from systems.structure import Component, Connection, SystemStructure
 
 # extracted .ssp archives live as long as the process (FMUs are loaded from them)
@@ -67,6 +67,9 @@ def _structure(root: etree._Element, path: Path) -> SystemStructure:
     elements = system.find("ssd:Elements", NS)
     for el in ([] if elements is None else elements.findall("ssd:Component", NS)):
         structure.components.append(_component(el, path.parent, src))
+    order = system.find(f"ssd:Annotations/ssc:Annotation[@type='{RPO_ANNOTATION}']/rpo:InitializationOrder", NS)
+    if order is not None:
+        structure.initialization_order = (order.get("components") or "").split()
     for con in system.findall("ssd:Connections/ssd:Connection", NS):
         attrs = [con.get(a) for a in ("startElement", "startConnector", "endElement", "endConnector")]
         if not all(attrs):

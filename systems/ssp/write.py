@@ -15,7 +15,7 @@ from typing import Any
 
 from lxml import etree
 
-from systems.ssp.xml import NS, OSP_ANNOTATION, q
+from systems.ssp.xml import NS, OSP_ANNOTATION, RPO_ANNOTATION, q
 from systems.structure import Component, SystemStructure, variables
 
 _TYPES = {bool: "Boolean", int: "Integer", float: "Real", str: "String"}
@@ -63,6 +63,10 @@ def _document(structure: SystemStructure, fmu_source) -> etree._Element:
     for con in structure.connections:
         etree.SubElement(cons, q("ssd:Connection"), startElement=con.src, startConnector=con.src_var,
                          endElement=con.dst, endConnector=con.dst_var)
+    if structure.initialization_order:
+        # rpo's own annotation (other tools skip unknown annotation types)
+        ann = etree.SubElement(etree.SubElement(system, q("ssd:Annotations")), q("ssc:Annotation"), type=RPO_ANNOTATION)
+        etree.SubElement(ann, q("rpo:InitializationOrder"), components=" ".join(structure.initialization_order))
     exp = etree.SubElement(root, q("ssd:DefaultExperiment"), startTime=repr(float(structure.start_time)))
     if structure.stop_time is not None:
         exp.set("stopTime", repr(float(structure.stop_time)))

@@ -18,8 +18,10 @@ NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "rpo": "https://rpo-cosim.org/SSP/Annotations",
 }
 OSP_ANNOTATION = "com.opensimulationplatform"
+RPO_ANNOTATION = "org.rpo-cosim"
 SSV_TYPES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String"}
 
 

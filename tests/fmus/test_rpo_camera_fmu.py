@@ -46,8 +46,10 @@ CHILD = textwrap.dedent('''
     set_pose(poses[0])
     fmu.exitInitializationMode()
     out = [snapshot()]
+    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=5.0)  # keeps the t0 picture
+    out.append(snapshot())
     set_pose(poses[1])
-    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=5.0)
+    fmu.doStep(currentCommunicationPoint=5.0, communicationStepSize=5.0)
     out.append(snapshot())
     fmu.terminate()
     with open(out_dir + "/out.json", "w") as fh:
@@ -70,16 +72,17 @@ def test_fmu_images_bit_exact_through_fmpy(camera_fmu, tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = json.loads((tmp_path / "out.json").read_text())
     assert out[0]["type"] == "bytes"  # FMPy's getString returns bytes
-    assert [o["frame_count"] for o in out] == [1, 2]
-    assert [o["t_capture"] for o in out] == [0.0, 0.0]  # step [0, 5] captured at its start
-    assert out[1]["in_fov"] is True
+    assert [o["frame_count"] for o in out] == [1, 1, 2]
+    assert [o["t_capture"] for o in out] == [0.0, 0.0, 5.0]  # step [5, 10] captured at its start
+    assert out[2]["in_fov"] is True
+    assert out[1]["left"] == out[0]["left"]
 
     block = CameraBlock({"seed": 7})
     block.initialize(0.0, {k: np.array(v) for k, v in POSE0.items()})
     f0 = block.last_frame
-    block.step(0.0, 5.0, {k: np.array(v) for k, v in POSE1.items()})
+    block.step(5.0, 5.0, {k: np.array(v) for k, v in POSE1.items()})
     f1 = block.last_frame
     for got, want in ((out[0]["left"], f0.left), (out[0]["right"], f0.right),
-                      (out[1]["left"], f1.left), (out[1]["right"], f1.right)):
+                      (out[2]["left"], f1.left), (out[2]["right"], f1.right)):
         np.testing.assert_array_equal(decode_image(got), want)
     assert not np.array_equal(f0.left, f1.left)

@@ -19,15 +19,15 @@ def test_in_process_variables_and_nan_tolerance():
     from fmus.rpo_controller_fmu import RpoController
 
     fmu = RpoController(instance_name="ctl", resources=".")
-    names = set(fmu._values)
+    names = set(fmu.variable_names())
     for n in ("r_CT_C[1]", "q_TC[4]", "est_valid", "F_C[3]", "theta_LOS", "S_a[2]", "k_p", "wp_r_T[24]"):
         assert n in names
     fmu.setup_experiment(0.0, None, None)
     fmu.exit_initialization_mode()
-    fmu._values["r_CT_C[1]"] = float("nan")
+    fmu.set_value("r_CT_C[1]", float("nan"))
     assert fmu.do_step(0.0, 0.1) is True  # NaN estimate: coast, not an FMI error
-    assert fmu._values["safe_mode"] is True
-    assert all(np.isfinite(fmu._values[f"F_C[{i}]"]) for i in (1, 2, 3))
+    assert fmu.value("safe_mode") is True
+    assert all(np.isfinite(fmu.value(f"F_C[{i}]")) for i in (1, 2, 3))
 
 
 @pytest.mark.fmu

@@ -41,18 +41,19 @@ def test_in_process_matches_block_and_tolerates_nan(pair, block_outputs):
     fmu = RpoEstimator(instance_name="est", resources=".")
     for n in ("img_left", "frame_count", "q_CI[4]", "r_CT_C_est[3]", "P_diag[12]", "est_valid", "latency_s",
               "I_T[9]"):
-        assert n in fmu._values
-    fmu._values.update({"img_left": pair[0], "img_right": pair[1], "frame_count": 1, **START})
+        assert n in fmu.variable_names()
+    for name, value in {"img_left": pair[0], "img_right": pair[1], "frame_count": 1, **START}.items():
+        fmu.set_value(name, value)
     fmu.setup_experiment(0.0, None, None)
     fmu.exit_initialization_mode()
-    got = np.array([fmu._values[f"r_CT_C_est[{i}]"] for i in (1, 2, 3)])
+    got = np.array([fmu.value(f"r_CT_C_est[{i}]") for i in (1, 2, 3)])
     np.testing.assert_allclose(got, block_outputs["r_CT_C_est"], rtol=1e-12)
-    assert fmu._values["meas_reliable"] is True
-    fmu._values["q_CI[1]"] = float("nan")
-    fmu._values["frame_count"] = 2
+    assert fmu.value("meas_reliable") is True
+    fmu.set_value("q_CI[1]", float("nan"))
+    fmu.set_value("frame_count", 2)
     assert fmu.do_step(0.0, 0.5) is True  # flagged, not an FMI error
-    assert fmu._values["meas_reliable"] is False and fmu._values["images_processed"] == 2
-    assert all(np.isfinite(fmu._values[f"r_CT_C_est[{i}]"]) for i in (1, 2, 3))
+    assert fmu.value("meas_reliable") is False and fmu.value("images_processed") == 2
+    assert all(np.isfinite(fmu.value(f"r_CT_C_est[{i}]")) for i in (1, 2, 3))
 
 
 @pytest.mark.fmu

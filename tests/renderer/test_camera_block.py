@@ -28,14 +28,15 @@ def test_initialize_renders_first_frame_at_t0(block, renderer):
 
 
 def test_step_captures_held_input_at_step_start(block):
-    block.initialize(0.0, U0)
+    y0 = block.initialize(0.0, U0)
     u1 = dict(U0, r_CT_C=np.array([1.0, -18.0, 0.5]))
-    y = block.step(0.0, 5.0, u1)
-    assert y["frame_count"] == 2 and y["t_capture"] == 0.0
+    assert block.step(0.0, 5.0, U0) is y0  # the first step keeps the picture taken at t0
+    y = block.step(5.0, 5.0, u1)
+    assert y["frame_count"] == 2 and y["t_capture"] == 5.0
     direct = block.renderer.render(u1["r_CT_C"], u1["q_TC"], u1["sun_C"], frame=1)
     np.testing.assert_array_equal(decode_image(y["img_left"]), direct.left)
-    y = block.step(5.0, 5.0, dict(U0, r_CT_C=np.array([0.0, 18.0, 0.0])))  # target behind
-    assert y["frame_count"] == 3 and y["t_capture"] == 5.0 and y["target_in_fov"] is False
+    y = block.step(10.0, 5.0, dict(U0, r_CT_C=np.array([0.0, 18.0, 0.0])))  # target behind
+    assert y["frame_count"] == 3 and y["t_capture"] == 10.0 and y["target_in_fov"] is False
     assert decode_image(y["img_left"]).max() <= 6
 
 

@@ -21,6 +21,7 @@ def make(ramp_fmu) -> SystemStructure:
     s.add("slow", ramp_fmu, 0.5, **{"v_in[2]": 3.0})
     s.connect("fast.y", "slow.x_in")
     s.connect("slow.v_out", "fast.v_in")
+    s.initialization_order = ["slow", "fast"]
     return s
 
 
@@ -32,6 +33,7 @@ def test_round_trip_keeps_everything(ramp_fmu, tmp_path):
         [(c.name, c.step, c.fmu.resolve()) for c in s.components]
     assert back.component("fast").params == {"k": 2.0, "label_in": "hi"}
     assert back.connections == s.connections
+    assert back.initialization_order == ["slow", "fast"]
 
 
 def test_written_file_uses_libcosim_prefixes_and_annotations(ramp_fmu, tmp_path):

@@ -92,8 +92,9 @@ def test_scenario_a_converges_within_limits(scenario):
 
 def test_scenario_a_classifies_every_image(scenario):
     _, classes = scenario
-    # after the pair of the camera's initialisation (fused in est.initialize): the
-    # camera's steps at t = 0, 5, ..., 90 reach the estimator 5 s later, within 100 s
-    assert [c[0] for c in classes] == [5.0 * k for k in range(19)]
+    # the pair of the camera's initialisation at t = 0 is fused in est.initialize (the
+    # camera's first step keeps it); its steps at t = 5, ..., 90 reach the estimator 5 s
+    # later, within 100 s
+    assert [c[0] for c in classes] == [5.0 * k for k in range(1, 19)]
     reliable = [c for c in classes if c[1]]
     assert len(reliable) >= 17, classes
