@@ -21,6 +21,8 @@ quotes the message.
 
 from __future__ import annotations
 
+import ctypes
+import sys
 from typing import Any, ClassVar
 
 import numpy as np
@@ -38,6 +40,18 @@ class BlockFmu(Fmi2Slave):
 
     block_class: ClassVar[type[Block]]
     author = "rpo-cosim"
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        # pythonfmu 0.7 re-executes the FMU script at every fmi2Instantiate and then
+        # releases one reference to the script module's globals that it never took
+        # (Py_DECREF on the borrowed PyModule_GetDict result in findClass). A script
+        # that defines no function of its own loses its globals at the second
+        # instantiation in one process and the next call segfaults. Defining the
+        # class runs this once per execution: take the reference it will release.
+        module = sys.modules.get(cls.__module__)
+        if module is not None:
+            ctypes.pythonapi.Py_IncRef(ctypes.py_object(vars(module)))
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

@@ -40,6 +40,128 @@ def free_drift() -> SystemStructure:
     return s
 
 
+# -- the closed-loop manoeuvre (paper section 3.3) ------------------------------
+N_ORBIT = (3.986004418e14 / (6378137.0 + 500e3) ** 3) ** 0.5  # mean motion of the 500 km orbit [rad/s]
+I_T = [1300.0, 0.0, 0.0, 0.0, 1700.0, 0.0, 0.0, 0.0, 2000.0]
+I_T_NOTE = ("target inertia [kg m2]: a 3.0x2.5x2.0 m bus of ~1500 kg with paddle and antenna "
+            "(uniform box ~1300/1700/2000); the paper gives none")
+THRUST_MAX = 0.05  # N per axis, used by the plant and the allocator alike
+THRUST_NOTE = ("50 mN per axis (cold-gas class for a 3.59 kg microsat): 0.014 m/s2, ~50x the relative "
+               "gravity-gradient 3 n^2 r at 18 m; the same value in dynamics and controller")
+
+
+def proximity(stop_time: float = 1000.0) -> SystemStructure:
+    """Dynamics, camera, estimator and controller in the loop (paper Fig. 4, §3.3)."""
+    s = SystemStructure("proximity", base_step=0.1, stop_time=stop_time)
+    # declaration order = Gauss-Seidel stepping order: the camera samples the plant at t,
+    # the estimate and command follow in the same tick, the dynamics applies it over [t, t+h]
+    cam = s.add("camera", FMU["camera"], 5.0)
+    est = s.add("estimator", FMU["estimator"], 0.1)
+    ctl = s.add("controller", FMU["controller"], 0.1)
+    dyn = s.add("dynamics", FMU["dynamics"], 0.1)
+    s.initialization_order = ["dynamics", "camera", "estimator", "controller"]
+    _set(dyn, ORBIT)
+    _set(dyn, {
+        "r_TC_H0": ([0.0, 18.0, 0.0], "start at the station-keeping point [0,18,0] m of Table 1 ({T} = {H} at t0)"),
+        "v_TC_H0": ([18.0 * N_ORBIT, 0.0, 0.0], "at rest in {T}: the target is inertially fixed, so in the "
+                                                 "rotating {H} the chaser moves at -n x r = [18 n, 0, 0] m/s"),
+        "q_TH0": ([0.0, 0.0, 0.0, 1.0], "target axes along Hill axes at t0"),
+        "omega_IT_T0": ([0.0, 0.0, 0.0], "the paper's target does not rotate (inertially fixed)"),
+        "I_T": (I_T, I_T_NOTE),
+        "q_CT0": ([0.0, 0.0, 0.0, 1.0], "chaser axes along the target's: the boresight -Y_C looks at the target"),
+        "m_C": (3.59, "chaser mass, paper Table 2"),
+        "thrust_max": ([THRUST_MAX] * 3, THRUST_NOTE),
+        "sun_H0": ([0.0, 1.0, 0.0], "Sun toward +Y_T: sunlight travels along -Y_T (paper section 3.3), behind the camera"),
+    })
+    _set(cam, {"seed": (1, "read-noise seed of the run")})
+    _set(est, {
+        "altitude_m": (500e3, "same orbit as the dynamics: the CW mean motion of the position filter"),
+        "I_T": (I_T, "same inertia as the dynamics (Euler's equations of the attitude filter)"),
+        "m_C": (3.59, "chaser mass: known thrust F/m drives the position filter"),
+        "r_CT_C0": ([0.0, -18.0, 0.0], "expected pose at the first image: the station-keeping point"),
+        "q_TC0": ([0.0, 0.0, 0.0, 1.0], "expected relative attitude at the first image"),
+        "v_TC_H0": ([18.0 * N_ORBIT, 0.0, 0.0], "velocity guess: at rest in {T}"),
+        "latency_s": (0.0, "image-processing latency; the paper's lab took 7-16 s, set e.g. 2.0 to study it"),
+    })
+    _set(ctl, {
+        "m_C": (3.59, "chaser mass, paper Table 2 (eq. 6)"),
+        "thr_F_max": (THRUST_MAX, THRUST_NOTE),
+    })
+    for name in ("r_CT_C", "q_TC", "sun_C"):
+        s.connect(f"dynamics.{name}", f"camera.{name}")
+    for name in ("img_left", "img_right", "frame_count", "t_capture"):
+        s.connect(f"camera.{name}", f"estimator.{name}")
+    for name in ("q_CI", "q_HI", "omega_gyro_C"):
+        s.connect(f"dynamics.{name}", f"estimator.{name}")
+    s.connect("dynamics.F_applied_C", "estimator.F_C")  # the thrust actually applied (known to the chaser)
+    for name in ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T"):
+        s.connect(f"estimator.{name}_est", f"controller.{name}")
+    s.connect("estimator.est_valid", "controller.est_valid")
+    s.connect("dynamics.omega_gyro_C", "controller.omega_IC_C")
+    for name in ("F_C", "T_C"):
+        s.connect(f"controller.{name}", f"dynamics.{name}")
+    return s
+
+
+def truth_loop(stop_time: float = 1000.0) -> SystemStructure:
+    """Dynamics and controller with true states (no vision): the design loop of issue 4."""
+    s = SystemStructure("truth_loop", base_step=0.1, stop_time=stop_time)
+    dyn = s.add("dynamics", FMU["dynamics"], 0.1)
+    ctl = s.add("controller", FMU["controller"], 0.1)
+    prox = proximity()
+    dyn.params, dyn.notes = dict(prox.component("dynamics").params), dict(prox.component("dynamics").notes)
+    ctl.params, ctl.notes = dict(prox.component("controller").params), dict(prox.component("controller").notes)
+    for name in ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T"):
+        s.connect(f"dynamics.{name}", f"controller.{name}")  # truth instead of estimates: the design switch
+    s.connect("dynamics.omega_gyro_C", "controller.omega_IC_C")
+    for name in ("F_C", "T_C"):
+        s.connect(f"controller.{name}", f"dynamics.{name}")
+    return s
+
+
+# -- motion estimation of a tumbling target (paper section 2.6, Fig. 7-8) ------------
+TUMBLE = [0.008, -0.010, 0.012]  # rad/s, |omega| = 1.0 deg/s
+
+
+def motion_estimation(stop_time: float = 100.0, name: str = "motion_estimation") -> SystemStructure:
+    """Dynamics, camera and estimator; chaser held ~18.7 m from a tumbling target."""
+    s = SystemStructure(name, base_step=0.1, stop_time=stop_time)
+    cam = s.add("camera", FMU["camera"], 5.0)
+    est = s.add("estimator", FMU["estimator"], 0.5)
+    dyn = s.add("dynamics", FMU["dynamics"], 0.1)
+    s.initialization_order = ["dynamics", "camera", "estimator"]
+    _set(dyn, ORBIT)
+    _set(dyn, {
+        "r_TC_H0": ([0.0, 18.7, 0.0], "the paper's 1870 mm lab range x10, along-track: a CW equilibrium "
+                                       "(the chaser stays put in {H} with no thrust)"),
+        "omega_IT_T0": (TUMBLE, "tumbling target, 1.0 deg/s about a skew axis (paper Fig. 8 shows a few deg/s)"),
+        "I_T": (I_T, I_T_NOTE),
+        "omega_IC_C0": ([0.0, 0.0, N_ORBIT], "chaser turning with {H} at the orbit rate: the camera keeps "
+                                             "looking at the target without control"),
+        "sun_H0": ([0.3, 1.0, 0.4], "Sun behind and above the camera, off-axis: shading varies as it tumbles"),
+    })
+    _set(cam, {"seed": (1, "read-noise seed of the run")})
+    _set(est, {
+        "altitude_m": (500e3, "same orbit as the dynamics"),
+        "I_T": (I_T, "same inertia as the dynamics"),
+        "r_CT_C0": ([0.0, -18.7, 0.0], "expected pose at the first image"),
+        "q_TC0": ([0.0, 0.0, 0.0, 1.0], "expected relative attitude at the first image"),
+    })
+    for var in ("r_CT_C", "q_TC", "sun_C"):
+        s.connect(f"dynamics.{var}", f"camera.{var}")
+    for var in ("img_left", "img_right", "frame_count", "t_capture"):
+        s.connect(f"camera.{var}", f"estimator.{var}")
+    for var in ("q_CI", "q_HI", "omega_gyro_C"):
+        s.connect(f"dynamics.{var}", f"estimator.{var}")
+    s.connect("dynamics.F_applied_C", "estimator.F_C")
+    return s
+
+
+def motion_estimation_long() -> SystemStructure:
+    """Scenario A over 600 s (ten minutes of tumbling)."""
+    return motion_estimation(600.0, "motion_estimation_long")
+
+
 def _set(component, values: dict) -> None:
     for name, (value, note) in values.items():
         if isinstance(value, (list, tuple)):
@@ -50,7 +172,8 @@ def _set(component, values: dict) -> None:
         component.notes[name] = note
 
 
-BUILDERS = {"free_drift": free_drift}
+BUILDERS = {"free_drift": free_drift, "proximity": proximity, "truth_loop": truth_loop,
+            "motion_estimation": motion_estimation, "motion_estimation_long": motion_estimation_long}
 
 
 def write_all(folder: Path = SYSTEMS) -> list[Path]:
