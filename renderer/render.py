@@ -115,12 +115,18 @@ class Renderer:
             raise PortError(f"r_CT_C: expected 3 finite values, got {r.tolist()}")
         if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
             raise PortError(f"q_TC: expected a non-zero finite quaternion, got {q.tolist()}")
-        sun_T = sun_in_T(sun_C, q)
+        sun = np.asarray(sun_C, dtype=float)
+        # no Sun direction (eclipse, or a master that hands over zeros before the plant
+        # has produced its first outputs): render by Earth albedo alone, not an error
+        eclipse = sun.shape == (3,) and np.isfinite(sun).all() and np.linalg.norm(sun) < 1e-12
+        sun_T = sun_in_T(np.array([0.0, 1.0, 0.0]) if eclipse else sun, q)
         self.backend.prepare(sun_T)
         out = []
         for cam in (0, 1):
             R, t = camera_pose(self.rig, r, q, cam)
             depth, fbuf, lit = self.backend.view(R, t)
+            if eclipse:
+                lit = np.zeros_like(lit)
             img = np.empty(depth.shape, np.uint8)
             R_Tcam = np.ascontiguousarray(R.T)
             self.k.shade(np.where(fbuf >= 0, depth, 0.0), fbuf, lit, R_Tcam, -R_Tcam @ t, self._intr,

@@ -107,15 +107,18 @@ def _cmd_run(args) -> int:
         _apply_set(structure, item)
     ensure_fmus_built(structure)
     out = args.out or (Path("out") / Path(path).stem)
+    report = report_for(structure.name)
+    watchers = report.observers(structure) if report else []
     print(f"rpo: running {path} -> {out}/", file=sys.stderr)
     t0 = time.perf_counter()
     result = simulate_system(structure, args.stop_time, output_interval=args.output_interval,
-                             algorithm=args.algorithm, out_dir=out, progress=not args.no_progress)
+                             algorithm=args.algorithm, out_dir=out, progress=not args.no_progress,
+                             observers=watchers)
     print(f"rpo: {result.sim_time:.1f} s simulated in {time.perf_counter() - t0:.2f} s "
           f"({result.real_time_factor:.1f}x real time); results in {result.csv_path}")
-    report = report_for(structure.name)
     if report is not None:
-        report(structure, result, out)
+        report.write(structure, result, out, watchers)
+        print(f"rpo: summary and figures in {out}/")
     return 0
 
 

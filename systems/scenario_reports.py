@@ -43,7 +43,7 @@ def figure():
 
 
 @register("free_drift")
-def free_drift_report(structure, result, out_dir: Path) -> None:
+def free_drift_report(structure, result, out_dir: Path, observers=()) -> None:
     s = result.samples
     t, r = s["time"], vector(s, "dynamics.r_TC_H")
     plt = figure()
@@ -66,3 +66,39 @@ def free_drift_report(structure, result, out_dir: Path) -> None:
         "wall time [s]": result.wall_time,
         "real-time factor": result.real_time_factor,
     })
+
+
+def _grabber(structure):
+    from systems.proximity_report import ImageGrabber
+
+    step = structure.step_of(structure.component("camera"))
+    last = (structure.stop_time or 0.0) - step  # the last picture is taken one camera step before the end
+    return [ImageGrabber("camera", [min(t, last) for t in _fig14_times(structure)], step)]
+
+
+def _fig14_times(structure):
+    from systems.proximity_report import FIG14_TIMES
+
+    if structure.name.startswith("motion_estimation"):
+        stop = structure.stop_time or 100.0
+        return tuple(np.linspace(0.0, stop, 6).round(0))
+    return FIG14_TIMES
+
+
+@register("proximity", observers=_grabber)
+def proximity_report(structure, result, out_dir: Path, observers=()) -> None:
+    from systems.proximity_report import proximity_report as write
+
+    images = next((o.images for o in observers if hasattr(o, "images")), None)
+    write(structure, result, out_dir, images)
+
+
+def motion_estimation_report(structure, result, out_dir: Path, observers=()) -> None:
+    from systems.motion_report import motion_report
+
+    images = next((o.images for o in observers if hasattr(o, "images")), None)
+    motion_report(structure, result, out_dir, images)
+
+
+register("motion_estimation", observers=_grabber)(motion_estimation_report)
+register("motion_estimation_long", observers=_grabber)(motion_estimation_report)

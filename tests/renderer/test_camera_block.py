@@ -63,3 +63,11 @@ def test_seed_changes_noise_only():
     b.initialize(0.0, U0)
     diff = a.last_frame.left.astype(int) - b.last_frame.left
     assert np.any(diff != 0) and np.abs(diff).max() <= 8
+
+
+def test_zero_sun_vector_renders_an_eclipse_not_an_error(block):
+    lit = block.renderer.render(U0["r_CT_C"], U0["q_TC"], U0["sun_C"], frame=0)
+    dark = block.renderer.render(U0["r_CT_C"], U0["q_TC"], np.zeros(3), frame=0)
+    on_target = lit.mask
+    assert dark.left[on_target].mean() < 0.5 * lit.left[on_target].mean()  # Earth albedo only
+    np.testing.assert_array_equal(dark.mask, lit.mask)  # same geometry

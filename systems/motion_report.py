@@ -1,0 +1,78 @@
+"""Summary and figures of Scenario A, motion estimation of a tumbling target (§2.6).
+
+Fig. 8 of the paper: estimated vs true relative quaternion; Fig. 7: measured
+points and matched model points over the images. Errors are reported after
+the filter's convergence (``CONVERGED_S``: the first reliable images fix the
+attitude rate, as in the paper where the first two reliable measurements did).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from blocks.frames import angle_between, canonical
+from systems.scenario_reports import figure, vector, write_summary
+
+CONVERGED_S = 20.0
+
+
+def motion_errors(s: np.ndarray) -> dict[str, np.ndarray]:
+    t = s["time"]
+    q_est, q_true = vector(s, "estimator.q_TC_est", 4), vector(s, "dynamics.q_TC", 4)
+    r_est, r_true = vector(s, "estimator.r_CT_C_est"), vector(s, "dynamics.r_CT_C")
+    att = np.degrees([angle_between(a, b) for a, b in zip(q_est, q_true)])
+    return {"t": t, "att_deg": att, "pos_m": np.linalg.norm(r_est - r_true, axis=1),
+            "q_est": q_est, "q_true": q_true, "r_est": r_est, "r_true": r_true}
+
+
+def motion_report(structure, result, out_dir: Path, images: dict | None = None) -> dict:
+    s = result.samples
+    e = motion_errors(s)
+    after = (e["t"] >= CONVERGED_S) & (s["estimator.est_valid"] > 0.5)
+    n = s["estimator.images_processed"]
+    new = np.flatnonzero(np.diff(n) > 0) + 1
+    reliable = int(np.sum(s["estimator.meas_reliable"][new] > 0.5)) + int(s["estimator.meas_reliable"][0] > 0.5)
+    n_img = int(n[-1])
+    summary = {
+        "simulated [s]": float(e["t"][-1]),
+        f"attitude error after {CONVERGED_S:.0f} s, median / p95 / max [deg]": _stats(e["att_deg"][after]),
+        f"position error after {CONVERGED_S:.0f} s, median / p95 / max [m]": _stats(e["pos_m"][after]),
+        "images processed": n_img,
+        "measurements reliable / unreliable": [reliable, n_img - reliable],
+        "wall time [s]": result.wall_time,
+        "real-time factor": result.real_time_factor,
+    }
+    write_summary(out_dir, f"motion estimation of a tumbling target ({structure.name})", summary)
+    _fig8(e, out_dir)
+    if images:
+        from systems.fig14 import fig14
+
+        fig14(structure, s, images, out_dir / "fig7_icp_matches.png",
+              title="Fig. 7: ICP on the image series, measured points (blue) and model points after ICP (red)")
+    return summary
+
+
+def _stats(x: np.ndarray) -> list[float]:
+    if x.size == 0:
+        return [float("nan")] * 3
+    return [float(np.median(x)), float(np.percentile(x, 95)), float(np.max(x))]
+
+
+def _fig8(e, out_dir: Path) -> None:
+    plt = figure()
+    fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    # same sign for the plot: estimates and truth are both canonical (w >= 0)
+    q_est = np.array([canonical(q) for q in e["q_est"]])
+    for i, (name, c) in enumerate(zip(("x", "y", "z", "w"), ("C0", "C1", "C2", "C3"))):
+        axes[0].plot(e["t"], e["q_true"][:, i], c=c, label=f"q_TC {name} true")
+        axes[0].plot(e["t"], q_est[:, i], "--", c=c, label=f"{name} estimated")
+    axes[0].set_ylabel("q_TC"), axes[0].grid(True), axes[0].legend(ncol=4, fontsize=7)
+    axes[0].set_title("Fig. 8: estimated vs true relative attitude")
+    axes[1].plot(e["t"], e["att_deg"], label="attitude error [deg]")
+    axes[1].plot(e["t"], 10 * e["pos_m"], label="position error x10 [m]")
+    axes[1].set_xlabel("time [s]"), axes[1].grid(True), axes[1].legend()
+    fig.tight_layout()
+    fig.savefig(out_dir / "fig8_quaternion.png", dpi=110)
+    plt.close(fig)

@@ -1,0 +1,82 @@
+"""The closed loop with vision (paper section 3.3) through the master, on shortened runs.
+
+The full 1000 s run is the main job (``rpo run``); its numbers are in the
+summary it writes. Here: the first 300 s (station keeping and the start of
+the move up), the same with frame drops and a camera blackout, and the same
+system in libcosim.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from renderer.camera import StereoRig
+from systems.faults import Blackout, RandomDrops
+from systems.master.run import simulate_system
+from systems.proximity_report import SETTLE_S, errors
+from systems.scenario_reports import vector
+
+pytestmark = [pytest.mark.fmu, pytest.mark.slow]
+STOP = 300.0
+
+
+def in_fov(samples) -> np.ndarray:
+    """Whether the target centre projects inside the left image at each sample."""
+    rig = StereoRig()
+    uv, _, depth = rig.project(vector(samples, "dynamics.r_CT_C"))
+    return (depth > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < rig.width) & (uv[:, 1] >= 0) & (uv[:, 1] < rig.height)
+
+
+@pytest.fixture(scope="module")
+def nominal(shipped):
+    return simulate_system(shipped("proximity"), STOP, output_interval=0.5)
+
+
+def test_position_error_within_half_a_metre_after_settling(nominal):
+    e = errors(nominal.samples)
+    after = e["t"] >= SETTLE_S
+    assert np.abs(e["pos_err_T"][after]).max() <= 0.5  # issue 6 target, per axis
+
+
+def test_target_stays_in_the_field_of_view(nominal):
+    s = nominal.samples
+    assert in_fov(s).all()
+    assert np.degrees(s["controller.theta_LOS"]).max() < 17.5  # half the 35 deg HFOV
+    assert int(s["estimator.images_processed"][-1]) == int(STOP / 5.0)
+
+
+def test_robust_to_dropped_frames_and_a_blackout(shipped):
+    drops, blackout = RandomDrops("camera", 0.2, seed=11), Blackout("camera", 100.0, 130.0)
+    r = simulate_system(shipped("proximity"), STOP, output_interval=0.5, manipulators=[drops, blackout])
+    e = errors(r.samples)
+    after = e["t"] >= SETTLE_S
+    assert len(blackout.dropped) == 6 and len(drops.dropped) >= 5  # the faults really happened
+    assert np.abs(e["pos_err_T"][after]).max() <= 1.0
+    assert in_fov(r.samples).all()
+    assert r.samples["estimator.est_valid"][e["t"] >= 140.0].min() > 0.5  # tracking resumed after the blackout
+
+
+def test_libcosim_runs_the_same_ssp_and_agrees(shipped, tmp_path):
+    pytest.importorskip("libcosimpy")
+    import zipfile
+
+    from systems.libcosim_run import run_libcosim
+    from systems.ssp import write_ssp
+
+    structure = shipped("proximity")
+    stop = 30.0
+    ssp = write_ssp(structure, tmp_path / "proximity.ssp")
+    folder = tmp_path / "unzipped"
+    zipfile.ZipFile(ssp).extractall(folder)
+    record = [f"dynamics.r_TC_H[{i}]" for i in (1, 2, 3)]
+    theirs = run_libcosim(folder / "SystemStructure.ssd", stop, structure.base_step, record)
+    ours = simulate_system(structure, stop, record=["dynamics.r_TC_H"]).samples
+    # libcosim hands a slow FMU's outputs over at the end of its step (each image reaches
+    # the estimator 5 s after capture: control starts at 5 s, not 0 s) and delays every edge
+    # by one step (Jacobi); the estimator fuses each image at its capture time. Measured:
+    # the paths differ by <= 0.14 m over 30 s (0.21 m over 60 s), within the loop's own
+    # error band around the reference. Tolerance 0.25 m.
+    for name in record:
+        np.testing.assert_allclose(theirs[name], ours[name][1:], atol=0.25)
+    assert np.linalg.norm([theirs[n][-1] - theirs[n][0] for n in record]) > 0.1  # it moved
