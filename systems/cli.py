@@ -7,12 +7,18 @@ stderr and exit status 2, with the results written so far left on disk.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from blocks.errors import RpoError
+# Before numpy loads: scipy's bundled OpenBLAS slows small-matrix calls 5-100x on a
+# 2-core machine once numba's threads are busy; these loops are all small matrices.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from blocks.errors import RpoError  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 SYSTEMS = Path(__file__).resolve().parent

@@ -81,7 +81,7 @@ class ProgressBar(Observer):
     def on_start(self, columns, t0, t_stop):
         from tqdm import tqdm
 
-        self._bar = tqdm(total=round(t_stop - t0, 6), desc=self.label, unit="s sim", leave=True,
+        self._bar = tqdm(total=round(t_stop - t0, 6), desc=self.label, unit="s sim", leave=True, mininterval=0.5,
                          bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]")
         self._t0 = self._last = t0
 
