@@ -7,6 +7,7 @@ from fmus.docgen import DOCS, fmu_classes, page
 
 def test_every_fmu_page_is_current():
     pages = fmu_classes()
+    assert {cls.__name__ for _, cls in pages} >= {"RpoDynamics", "RpoCamera", "RpoEstimator", "RpoController"}
     for script, cls in pages:
         path = DOCS / f"{cls.__name__}.md"
         assert path.is_file(), f"{path} missing: run python -m fmus.docgen"
