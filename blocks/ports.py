@@ -199,10 +199,6 @@ class BlockSpec:
             raise ParameterError(f"block {self.name}: " + "; ".join(problems))
         return out
 
-    def check_inputs(self, u: Mapping[str, Any]) -> dict[str, Any]:
-        """Coerce and check a full input mapping (missing ports take defaults)."""
-        return {p.name: coerce(p, u[p.name]) if p.name in u else p.default_value() for p in self.inputs}
-
     def markdown_table(self) -> str:
         """The block's variable table for the docs."""
         rows = ["| causality | name | kind | size | unit | default | description |",

@@ -22,6 +22,7 @@ quotes the message.
 from __future__ import annotations
 
 import ctypes
+import math
 import sys
 from typing import Any, ClassVar
 
@@ -29,8 +30,8 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from blocks.errors import RpoError
-from blocks.ports import Block, Port
+from blocks.errors import PortError, RpoError
+from blocks.ports import Block, Port, coerce
 
 _VARIABLE = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}
 
@@ -160,7 +161,18 @@ class BlockFmu(Fmi2Slave):
         return True
 
     def _checked_inputs(self) -> dict[str, Any]:
-        return self.block_class.spec.check_inputs(self._gather(self.block_class.spec.inputs))
+        # hot path (every step): real vectors go straight from the FMI scalars into one
+        # array each, checked with a single sum; other kinds through blocks.ports.coerce
+        values, out = self._values, {}
+        for port in self.block_class.spec.inputs:
+            if port.kind == "real" and port.size > 1:
+                arr = np.fromiter((values[n] for n in port.fmi_names), float, port.size)
+                if not math.isfinite(arr.sum()):
+                    raise PortError(f"{port.name}: not finite: {arr.tolist()}")
+                out[port.name] = arr
+            else:
+                out[port.name] = coerce(port, values[port.fmi_names[0]])
+        return out
 
 
 def _signal_variability(port: Port) -> Fmi2Variability:
