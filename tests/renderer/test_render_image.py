@@ -48,7 +48,8 @@ def test_bad_pose_inputs_raise(renderer):
     with pytest.raises(PortError, match="r_CT_C"):
         renderer.render(np.array([np.nan, 0, 0]), IDENTITY_Q, SUN_C)
     with pytest.raises(PortError, match="sun_C"):
-        renderer.render(R_CT_C_18, IDENTITY_Q, np.zeros(3))
+        renderer.render(R_CT_C_18, IDENTITY_Q, np.array([np.nan, 1.0, 0.0]))
+    # a zero Sun vector is an eclipse, not an error (test_camera_block)
 
 
 def test_raster_and_rays_agree():
