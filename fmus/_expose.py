@@ -166,10 +166,10 @@ class BlockFmu(Fmi2Slave):
         values, out = self._values, {}
         for port in self.block_class.spec.inputs:
             if port.kind == "real" and port.size > 1:
-                arr = np.fromiter((values[n] for n in port.fmi_names), float, port.size)
-                if not math.isfinite(arr.sum()):
-                    raise PortError(f"{port.name}: not finite: {arr.tolist()}")
-                out[port.name] = arr
+                vals = [values[n] for n in port.fmi_names]
+                if not math.isfinite(sum(vals)):  # NaN or inf anywhere propagates to the sum
+                    raise PortError(f"{port.name}: not finite: {vals}")
+                out[port.name] = np.array(vals, dtype=float)
             else:
                 out[port.name] = coerce(port, values[port.fmi_names[0]])
         return out
