@@ -103,6 +103,55 @@ def fbm(x, y, z, freq, octaves, salt):
     return val, gx, gy, gz
 
 
+#: Solar-cell grid: cell pitch [1/m] (0.25 m cells) and bright-gap fraction of a pitch.
+_GRID_FREQ = 4.0
+_GRID_GAP = 0.08
+
+
+@njit(cache=True, inline="always")
+def _gap_int2(g, w):
+    # Second antiderivative J of the gap indicator L(g) = [frac(g) < w] (period 1),
+    # J(0) = 0, valid for g >= 0: one period integrates I(g) = floor(g) w + min(frac(g), w)
+    # to k w + w - w^2 / 2.
+    n = math.floor(g)
+    f = g - n
+    tail = 0.5 * f * f if f < w else 0.5 * w * w + w * (f - w)
+    return w * n * (n - 1.0) * 0.5 + n * (w - 0.5 * w * w) + n * w * f + tail
+
+
+@njit(cache=True, inline="always")
+def _gap_int1(g, w):
+    # first antiderivative I of the gap indicator, I(0) = 0
+    n = math.floor(g)
+    return n * w + min(g - n, w)
+
+
+@njit(cache=True)
+def gap_coverage(g, a, b, w):
+    """Fraction of one pixel covered by the grid gaps ``frac(g) < w``.
+
+    ``g`` is the grid coordinate at the pixel centre and ``a``, ``b`` its
+    derivatives per pixel column and row: over the pixel square g spans a
+    trapezoidal distribution (two boxes of widths |a| and |b| convolved), so
+    the exact box-filtered (area-integrated) value is a second difference of
+    the second antiderivative of the indicator. A point sample instead snaps
+    every gap edge to whole pixels, and stereo then locks its disparities to
+    integers (pixel locking: +-0.4 px, +-0.4 m at 20 m on the paddle).
+    """
+    g = g - math.floor(g)  # L is periodic: keep J's arguments small (precision)
+    A, B = abs(a), abs(b)
+    if A < B:
+        A, B = B, A
+    if A < 1e-9:
+        return 1.0 if g < w else 0.0
+    h = math.ceil(0.5 * (A + B)) + 1.0  # whole periods (L is periodic): every argument >= 0
+    if B < 1e-4 * A:  # one box: first difference of I
+        return (_gap_int1(g + h + 0.5 * A, w) - _gap_int1(g + h - 0.5 * A, w)) / A
+    s, d = 0.5 * (A + B), 0.5 * (A - B)
+    return (_gap_int2(g + h + s, w) - _gap_int2(g + h + d, w) - _gap_int2(g + h - d, w)
+            + _gap_int2(g + h - s, w)) / (A * B)
+
+
 @njit(parallel=True, cache=True)
 def rasterise(sx, sy, q, ok, faces, qbuf, fbuf, n_bands):
     """Z-buffer rasteriser: keep the largest interpolated ``q`` per pixel.
@@ -247,9 +296,24 @@ def shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, sun_T, a
             m0, m1, m2 = m0 / mn, m1 / mn, m2 / mn
             alb = albedo * max(0.0, 1.0 + mottle * a)
             if m == 1:  # solar cells: bright cell gaps every 0.25 m in the paddle plane
-                gx, gz = p0 * 4.0, p2 * 4.0
-                if gx - math.floor(gx) < 0.08 or gz - math.floor(gz) < 0.08:
-                    alb = 0.55
+                # area-integrated over the pixel (a sensor pixel integrates light): the
+                # footprint of the pixel on the face plane is dp/dc, dp/dr of the ray-plane
+                # intersection p = o + z D, D = R_Tcam (u, v, 1): dp = z (dD - (n.dD / n.D) D)
+                D0 = R_Tcam[0, 0] * (c - cx) / fx + R_Tcam[0, 1] * (r - cy) / fy + R_Tcam[0, 2]
+                D1 = R_Tcam[1, 0] * (c - cx) / fx + R_Tcam[1, 1] * (r - cy) / fy + R_Tcam[1, 2]
+                D2 = R_Tcam[2, 0] * (c - cx) / fx + R_Tcam[2, 1] * (r - cy) / fy + R_Tcam[2, 2]
+                nD = face_n[f, 0] * D0 + face_n[f, 1] * D1 + face_n[f, 2] * D2
+                if abs(nD) < 1e-9:
+                    nD = 1e-9
+                kc = (face_n[f, 0] * R_Tcam[0, 0] + face_n[f, 1] * R_Tcam[1, 0] + face_n[f, 2] * R_Tcam[2, 0]) / nD
+                kr = (face_n[f, 0] * R_Tcam[0, 1] + face_n[f, 1] * R_Tcam[1, 1] + face_n[f, 2] * R_Tcam[2, 1]) / nD
+                sc, sr = _GRID_FREQ * z / fx, _GRID_FREQ * z / fy
+                cov_x = gap_coverage(_GRID_FREQ * p0, sc * (R_Tcam[0, 0] - kc * D0), sr * (R_Tcam[0, 1] - kr * D0),
+                                     _GRID_GAP)
+                cov_z = gap_coverage(_GRID_FREQ * p2, sc * (R_Tcam[2, 0] - kc * D2), sr * (R_Tcam[2, 1] - kr * D2),
+                                     _GRID_GAP)
+                cov = cov_x + cov_z - cov_x * cov_z  # gaps of either family (independent)
+                alb = alb + cov * (0.55 - alb)
             ndl_geo = n0 * s0 + n1 * s1 + n2 * s2
             ndl = m0 * s0 + m1 * s1 + m2 * s2
             sun = lit[r, c] if ndl_geo > 0.0 else 0.0
