@@ -59,6 +59,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="set a parameter; vectors as comma lists (dynamics.r_TC_H0=0,18,0)")
     p.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    p.add_argument("--drop", action="append", default=[], metavar="COMP=FRACTION",
+                   help="drop that fraction of a component's outputs at random, e.g. camera=0.2")
+    p.add_argument("--blackout", action="append", default=[], metavar="COMP=START:STOP",
+                   help="drop a component's outputs from steps starting in [START, STOP) s, e.g. camera=300:330")
+    p.add_argument("--seed", type=int, default=0, help="seed of --drop")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_run)
 
@@ -119,13 +124,31 @@ def _cmd_run(args) -> int:
     t0 = time.perf_counter()
     result = simulate_system(structure, args.stop_time, output_interval=args.output_interval,
                              algorithm=args.algorithm, out_dir=out, progress=not args.no_progress,
-                             observers=watchers)
+                             observers=watchers, manipulators=_faults(args))
     print(f"rpo: {result.sim_time:.1f} s simulated in {time.perf_counter() - t0:.2f} s "
           f"({result.real_time_factor:.1f}x real time); results in {result.csv_path}")
     if report is not None:
         report.write(structure, result, out, watchers)
         print(f"rpo: summary and figures in {out}/")
     return 0
+
+
+def _faults(args) -> list:
+    from systems.errors import SystemStructureError
+    from systems.faults import Blackout, RandomDrops
+
+    faults = []
+    try:
+        for item in args.drop:
+            comp, _, fraction = item.partition("=")
+            faults.append(RandomDrops(comp, float(fraction), seed=args.seed))
+        for item in args.blackout:
+            comp, _, window = item.partition("=")
+            start, _, stop = window.partition(":")
+            faults.append(Blackout(comp, float(start), float(stop)))
+    except ValueError as exc:
+        raise SystemStructureError(f"bad fault option: {exc}", "command line") from None
+    return faults
 
 
 def _apply_set(structure, item: str) -> None:

@@ -84,3 +84,18 @@ def test_info_lists_units_and_descriptions(ramp_fmu, tmp_path):
     proc = rpo("info", ramp_system(ramp_fmu, tmp_path))
     assert proc.returncode == 0 and "a.y -> b.x_in" in proc.stdout
     assert_one_line_error(rpo("info", tmp_path / "missing.fmu"), "file not found")
+
+
+def test_blackout_from_the_command_line(ramp_fmu, tmp_path):
+    proc = rpo("run", ramp_system(ramp_fmu, tmp_path), "--out", tmp_path / "out", "--no-progress",
+               "--blackout", "a=0.3:0.6")
+    assert proc.returncode == 0, proc.stderr
+    data = read_csv(tmp_path / "out" / "results.csv")
+    # b (0.2 s steps) reads a.y at its steps; a's outputs from the steps starting at 0.3, 0.4
+    # and 0.5 s are dropped, so b's step at 0.4 s still sees a.y = 3 (from a's step at 0.2 s),
+    # where it would see 5 without the blackout; recorded at 0.6 s
+    import numpy as np
+
+    assert data["b.x_out"][np.isclose(data["time"], 0.6)][0] == 3.0
+    assert_one_line_error(rpo("run", ramp_system(ramp_fmu, tmp_path), "--no-progress", "--drop", "a=x"),
+                          "bad fault option")
