@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from fmpy.util import read_csv
 
@@ -94,8 +95,6 @@ def test_blackout_from_the_command_line(ramp_fmu, tmp_path):
     # b (0.2 s steps) reads a.y at its steps; a's outputs from the steps starting at 0.3, 0.4
     # and 0.5 s are dropped, so b's step at 0.4 s still sees a.y = 3 (from a's step at 0.2 s),
     # where it would see 5 without the blackout; recorded at 0.6 s
-    import numpy as np
-
     assert data["b.x_out"][np.isclose(data["time"], 0.6)][0] == 3.0
     assert_one_line_error(rpo("run", ramp_system(ramp_fmu, tmp_path), "--no-progress", "--drop", "a=x"),
                           "bad fault option")
