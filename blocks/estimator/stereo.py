@@ -11,6 +11,8 @@ search; this module adds what the paper puts around it:
 * left-right consistency check (right-reference disparity by the flip trick:
   BM on the horizontally flipped, swapped pair);
 * median filtering of the disparity map;
+* sub-pixel refinement (:mod:`blocks.estimator.subpixel`: exact window-SSD
+  minimum within +-1 px; BM's parabola locks thin-line texture to whole px);
 * "curvature masking": StereoBM's texture threshold and uniqueness ratio
   (OpenCV does not expose the SAD curve; uniqueness is its discrete stand-in
   for a sharp minimum) plus a LoG-energy mask computed here;
@@ -33,6 +35,7 @@ import cv2
 import numpy as np
 
 from blocks.errors import ParameterError, PortError
+from blocks.estimator.subpixel import refine_disparity
 
 __all__ = ["StereoConfig", "StereoResult", "stereo_points", "disparity_map", "reproject"]
 
@@ -83,6 +86,10 @@ class StereoConfig:
         Point budget after thinning (0: no cap).
     seed : int
         Seed of the random thinning (reproducible).
+    subpixel_refine : bool
+        Refine BM's disparities to the continuous window-SSD minimum.
+    subpixel_sigma : float
+        Gaussian pre-smoothing of that refinement [px], >= 0.
     """
 
     window: int = 17
@@ -103,6 +110,8 @@ class StereoConfig:
     thin_fraction: float = 1.0 / 30.0
     max_points: int = 2000
     seed: int = 0
+    subpixel_refine: bool = True
+    subpixel_sigma: float = 1.0
 
     def __post_init__(self) -> None:
         problems = []
@@ -120,8 +129,9 @@ class StereoConfig:
             problems.append(f"z_min={self.z_min}, z_max={self.z_max} (0 < z_min < z_max)")
         if not 0.0 < self.thin_fraction <= 1.0:
             problems.append(f"thin_fraction={self.thin_fraction} (in (0, 1])")
-        if self.max_points < 0 or self.log_sigma <= 0 or self.uniqueness_ratio < 0:
-            problems.append("max_points, log_sigma, uniqueness_ratio must be non-negative (sigma > 0)")
+        if self.max_points < 0 or self.log_sigma <= 0 or self.uniqueness_ratio < 0 or self.subpixel_sigma < 0:
+            problems.append("max_points, log_sigma, uniqueness_ratio, subpixel_sigma must be non-negative"
+                            " (log_sigma > 0)")
         if problems:
             raise ParameterError("StereoConfig: " + "; ".join(problems))
 
@@ -234,7 +244,7 @@ def disparity_map(left: np.ndarray, right: np.ndarray, config: StereoConfig) -> 
     Returns
     -------
     (H, W) float32 ndarray
-        Disparity [px] (1/16 px resolution), 0 where invalid.
+        Disparity [px] (BM's 1/16 px, or refined), 0 where invalid.
     """
     if config.prefilter == "log":
         left_f, log = log_filter(left, config.log_sigma, config.log_gain)
@@ -273,6 +283,8 @@ def disparity_map(left: np.ndarray, right: np.ndarray, config: StereoConfig) -> 
         med[disp == 0] = 0.0
         med[med < max(config.min_disparity, 0) + 0.5] = 0.0
         disp = med
+    if config.subpixel_refine:
+        disp = refine_disparity(left, right, disp, config.window, config.subpixel_sigma, dark=config.dark_threshold)
     return disp
 
 
