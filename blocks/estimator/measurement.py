@@ -17,7 +17,8 @@ import numpy as np
 
 from blocks.errors import PortError
 from blocks.estimator.front_surface import FrontSurfaceModel
-from blocks.estimator.icp import IcpConfig, icp
+from blocks.estimator.icp import IcpConfig
+from blocks.estimator.registration import register
 from blocks.estimator.reliability import ReliabilityConfig, classify_icp
 from blocks.estimator.stereo import StereoConfig, stereo_points
 from blocks.imagecodec import decode_image
@@ -153,7 +154,11 @@ class MeasurementPipeline:
             return failed("no stereo points (empty or untextured image)", **counts)
 
         tic = time.perf_counter()
-        res = icp(st.points_C, surf.points_T, surf.normals_T, q0, r0, self.icp_config)
+        # two passes: the front surface of the predicted pose may show faces the target
+        # does not show at its true pose; the second pass matches the surface visible at
+        # the first pass's result (bench/bench_icp.py: worst case 0.74 m -> 0.2 m from 10 deg off)
+        res, _ = register(st.points_C, self.front, self.rig, q0, r0, self.icp_config, self.n_model_points,
+                          passes=2, first_front=surf)
         ms["icp"] = 1e3 * (time.perf_counter() - tic)
         verdict = classify_icp(res.ok, res.reason, res.n_used, res.residual, self.reliability)
         return ImageMeasurement(t_capture, verdict.reliable, verdict.reason, res.r_CT_C.copy(), res.q_TC.copy(),

@@ -23,8 +23,8 @@ __all__ = ["register"]
 
 
 def register(points_C: np.ndarray, surface: FrontSurfaceModel, rig: Any, q_TC0: np.ndarray, r_CT_C0: np.ndarray,
-             config: IcpConfig = IcpConfig(), n_model_points: int = 1000, passes: int = 2
-             ) -> tuple[IcpResult, FrontSurface]:
+             config: IcpConfig = IcpConfig(), n_model_points: int = 1000, passes: int = 2,
+             first_front: FrontSurface | None = None) -> tuple[IcpResult, FrontSurface]:
     """Pose of the target from measured points, front surface refreshed.
 
     Parameters
@@ -45,6 +45,8 @@ def register(points_C: np.ndarray, surface: FrontSurfaceModel, rig: Any, q_TC0: 
         Front-surface points per pass.
     passes : int
         1 = the paper's single ICP; 2 = refresh the front surface once.
+    first_front : FrontSurface, optional
+        The front surface at the predicted pose, when the caller already has it.
 
     Returns
     -------
@@ -55,7 +57,7 @@ def register(points_C: np.ndarray, surface: FrontSurfaceModel, rig: Any, q_TC0: 
         The model points of that pass (to draw, as in the paper's Fig. 14).
     """
     q, r = np.asarray(q_TC0, float), np.asarray(r_CT_C0, float)
-    front = surface.visible(q, r, rig, n_model_points)
+    front = first_front if first_front is not None else surface.visible(q, r, rig, n_model_points)
     result = icp(points_C, front.points_T, front.normals_T, q, r, config)
     for _ in range(passes - 1):
         if not result.ok:

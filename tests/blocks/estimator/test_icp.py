@@ -168,8 +168,7 @@ def rendered_cases():
     return rig, surface, cases
 
 
-@pytest.mark.parametrize("variant,passes", [("point_to_plane", 1), ("point_to_plane", 2), ("point_to_point", 1)])
-def test_icp_on_rendered_stereo_points(rendered_cases, variant, passes):
+def _rendered_errors(rendered_cases, variant, passes):
     rig, surface, cases = rendered_cases
     cfg = IcpConfig(variant=variant) if variant == "point_to_plane" else \
         IcpConfig(variant=variant, tolerance=1e-5, max_iterations=100)
@@ -179,9 +178,22 @@ def test_icp_on_rendered_stereo_points(rendered_cases, variant, passes):
         assert res.ok, res.reason
         rot_err.append(np.degrees(angle_between(res.q_TC, q)))
         pos_err.append(np.linalg.norm(res.r_CT_C - r))
-    # measured (bench/bench_icp.py): medians 0.5-0.8 deg / 0.04-0.08 m, worst 2.2 deg / 0.28 m;
-    # with the area-integrated paddle grid (renderer) one single-pass case stops in a
-    # front-surface local minimum at 0.65 m (1.3 deg) that the second pass removes (0.06 m)
-    worst_pos = 0.8 if passes == 1 and variant == "point_to_plane" else 0.4
+    return np.array(rot_err), np.array(pos_err)
+
+
+# the estimator's configuration (point-to-plane, front surface refreshed once) and the paper's
+@pytest.mark.parametrize("variant,passes", [("point_to_plane", 2), ("point_to_point", 1)])
+def test_icp_on_rendered_stereo_points(rendered_cases, variant, passes):
+    rot_err, pos_err = _rendered_errors(rendered_cases, variant, passes)
+    # measured (bench/bench_icp.py): medians 0.5-0.8 deg / 0.04-0.08 m, worst 2.2 deg / 0.28 m
     assert np.median(rot_err) <= 1.0 and np.median(pos_err) <= 0.1, (rot_err, pos_err)
-    assert max(rot_err) <= 3.0 and max(pos_err) <= worst_pos, (rot_err, pos_err)
+    assert max(rot_err) <= 3.0 and max(pos_err) <= 0.4, (rot_err, pos_err)
+
+
+def test_second_pass_removes_the_front_surface_local_minimum(rendered_cases):
+    # why the estimator refreshes the front surface: from 10 deg / 0.5 m off, a single
+    # point-to-plane pass matched against the surface visible at the wrong pose can stop
+    # in a local minimum (one of the 20 cases at ~0.7 m); the second pass gets it out
+    _, one = _rendered_errors(rendered_cases, "point_to_plane", 1)
+    _, two = _rendered_errors(rendered_cases, "point_to_plane", 2)
+    assert two.max() < one.max() and two.max() <= 0.4 and np.median(two) <= np.median(one) + 0.01
