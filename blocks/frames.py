@@ -12,8 +12,11 @@ Convention, used everywhere in rpo-cosim:
   kinematics ``dD_TI/dt = -[omega_IT_T x] D_TI``.
 * Quaternions are kept with ``w >= 0`` at block outputs (sign canonical).
 
-scipy's ``Rotation`` is the reference implementation; nothing here redoes what
-it does, except the quaternion rate (a one-liner scipy does not offer).
+scipy's ``Rotation`` is the reference implementation. Three helpers are written
+out by formula because they sit in per-step paths where constructing a
+``Rotation`` costs ~25 us a call (10x the arithmetic): :func:`dcm`,
+:func:`compose` and :func:`quat_rate` (which scipy does not offer at all);
+``tests/blocks/test_frames.py`` checks each against scipy.
 """
 
 from __future__ import annotations
@@ -25,8 +28,13 @@ IDENTITY_Q = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 def dcm(q_AB: np.ndarray) -> np.ndarray:
-    """Direction cosine matrix ``D_AB`` of the quaternion ``q_AB``."""
-    return Rotation.from_quat(q_AB).as_matrix()
+    """Direction cosine matrix ``D_AB`` of the quaternion ``q_AB`` (normalised first)."""
+    x, y, z, w = np.asarray(q_AB, dtype=float) / np.linalg.norm(q_AB)
+    return np.array([
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+    ])
 
 
 def quat(D_AB: np.ndarray) -> np.ndarray:
@@ -42,8 +50,15 @@ def canonical(q: np.ndarray) -> np.ndarray:
 
 
 def compose(q_AB: np.ndarray, q_BC: np.ndarray) -> np.ndarray:
-    """``q_AC`` from ``q_AB`` and ``q_BC`` (so ``D_AC = D_AB @ D_BC``)."""
-    return canonical((Rotation.from_quat(q_AB) * Rotation.from_quat(q_BC)).as_quat())
+    """``q_AC`` from ``q_AB`` and ``q_BC`` (so ``D_AC = D_AB @ D_BC``): Hamilton product."""
+    x1, y1, z1, w1 = q_AB
+    x2, y2, z2, w2 = q_BC
+    return canonical(np.array([
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+    ]))
 
 
 def inverse(q_AB: np.ndarray) -> np.ndarray:

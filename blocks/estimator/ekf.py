@@ -35,7 +35,7 @@ from scipy.spatial.transform import Rotation
 from blocks.estimator.models import (
     attitude_error_matrix, cw_discrete, omega_HI_H, propagate_attitude, van_loan,
 )
-from blocks.frames import canonical, skew
+from blocks.frames import canonical, compose, inverse, skew
 
 
 @dataclass(frozen=True)
@@ -212,7 +212,7 @@ class AttitudeFilter:
 
     def predicted_q_TC(self, q_CI: np.ndarray) -> np.ndarray:
         """Predicted ``q_TC`` (``D_TC = D_TI D_CI^T``), eq. 5's ``Y_a(k+1|k)``."""
-        return canonical((Rotation.from_quat(self.q_TI) * Rotation.from_quat(q_CI).inv()).as_quat())
+        return compose(self.q_TI, inverse(q_CI))
 
     def innovation(self, q_TI_meas: np.ndarray, R: np.ndarray) -> Innovation:
         """Innovation (rotation vector, rad, {T}) of a measured ``q_TI``."""
