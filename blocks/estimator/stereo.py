@@ -35,6 +35,7 @@ import cv2
 import numpy as np
 
 from blocks.errors import ParameterError, PortError
+from blocks.estimator.stereo_roi import crop_slices
 from blocks.estimator.subpixel import refine_disparity
 
 __all__ = ["StereoConfig", "StereoResult", "stereo_points", "disparity_map", "reproject"]
@@ -147,7 +148,8 @@ class StereoResult:
     pixels : (n, 2) ndarray
         Left-image (u, v) of each point [px].
     disparity : (H, W) float32 ndarray
-        Filtered disparity map [px]; 0 where invalid.
+        Filtered disparity map [px]; 0 where invalid. With ``subpixel_refine``
+        the values at the kept pixels (``pixels``) are the refined ones.
     valid : (H, W) bool ndarray
         Pixels that passed every check (before thinning).
     n_valid : int
@@ -231,7 +233,7 @@ def log_filter(img: np.ndarray, sigma: float, gain: float) -> tuple[np.ndarray, 
     return out, log
 
 
-def disparity_map(left: np.ndarray, right: np.ndarray, config: StereoConfig) -> np.ndarray:
+def disparity_map(left: np.ndarray, right: np.ndarray, config: StereoConfig, refine: bool | None = None) -> np.ndarray:
     """Left-reference disparity with LR check and median filter (eqs. 1-3).
 
     Parameters
@@ -283,7 +285,7 @@ def disparity_map(left: np.ndarray, right: np.ndarray, config: StereoConfig) -> 
         med[disp == 0] = 0.0
         med[med < max(config.min_disparity, 0) + 0.5] = 0.0
         disp = med
-    if config.subpixel_refine:
+    if config.subpixel_refine if refine is None else refine:
         disp = refine_disparity(left, right, disp, config.window, config.subpixel_sigma, dark=config.dark_threshold)
     return disp
 
@@ -314,31 +316,6 @@ def reproject(u: np.ndarray, v: np.ndarray, d: np.ndarray, rig: Any) -> np.ndarr
 def _empty(shape: tuple[int, int]) -> StereoResult:
     return StereoResult(np.zeros((0, 3)), np.zeros((0, 2)), np.zeros(shape, np.float32),
                         np.zeros(shape, bool), 0)
-
-
-def _roi_slices(roi: Any, config: StereoConfig, shape: tuple[int, int]) -> tuple | None:
-    # The crop keeps every column BM needs: the search runs dmax to the left
-    # of a left pixel, the flipped (right-reference) search dmax to the right.
-    h, w = shape
-    u0, v0, u1, v1 = (int(round(float(x))) for x in roi)
-    u0, u1, v0, v1 = max(u0, 0), min(u1, w), max(v0, 0), min(v1, h)
-    if u1 <= u0 or v1 <= v0:
-        return None
-    half = config.window // 2
-    dmax = config.min_disparity + config.num_disparities
-    cu0, cu1 = _at_least(u0 - dmax - half - 1, u1 + dmax + half + 1, dmax + config.window + 2, w)
-    cv0, cv1 = _at_least(v0 - half - 1, v1 + half + 1, config.window + 2, h)
-    return slice(cv0, cv1), slice(cu0, cu1), (v0, v1), (u0, u1)
-
-
-def _at_least(a: int, b: int, size: int, n: int) -> tuple[int, int]:
-    # [a, b) clipped to [0, n) and grown to ``size`` (StereoBM refuses crops
-    # smaller than its window and search range, e.g. at an image corner)
-    a, b = max(a, 0), min(b, n)
-    if b - a < size:
-        a = max(min(a, n - size), 0)
-        b = min(a + size, n)
-    return a, b
 
 
 def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoConfig = StereoConfig(),
@@ -379,14 +356,15 @@ def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoC
     if shape[1] < config.num_disparities + config.window + 2 or shape[0] < config.window + 2:
         raise ParameterError(f"stereo: image {shape[1]}x{shape[0]} px too small for window {config.window} "
                              f"and {config.num_disparities} disparities")
+    # the sub-pixel refinement runs after the thinning, on the kept pixels only
     if roi is None:
-        disp = disparity_map(left, right, config)
+        disp = disparity_map(left, right, config, refine=False)
     else:
-        sl = _roi_slices(roi, config, shape)
+        sl = crop_slices(roi, config, shape)
         if sl is None:
             return _empty(shape)
         rows, cols, (v0, v1), (u0, u1) = sl
-        crop = disparity_map(left[rows, cols], right[rows, cols], config)
+        crop = disparity_map(left[rows, cols], right[rows, cols], config, refine=False)
         disp = np.zeros(shape, np.float32)
         disp[v0:v1, u0:u1] = crop[v0 - rows.start:v1 - rows.start, u0 - cols.start:u1 - cols.start]
 
@@ -406,6 +384,10 @@ def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoC
     if n_keep < n_valid:
         idx = np.sort(np.random.default_rng(config.seed).choice(n_valid, n_keep, replace=False))
         u, v, p_K = u[idx], v[idx], p_K[idx]
+    if config.subpixel_refine and u.size:
+        disp = refine_disparity(left, right, disp, config.window, config.subpixel_sigma,
+                                dark=config.dark_threshold, pixels=(v, u))
+        p_K = reproject(u.astype(float), v.astype(float), disp[v, u].astype(float), rig)
     points_C = p_K @ np.asarray(rig.D_KC, dtype=float)  # row form of v_C = D_KC.T v_K
     pixels = np.column_stack((u, v)).astype(float)
     return StereoResult(points_C, pixels, disp, valid, n_valid)

@@ -116,7 +116,8 @@ def window_ssd(left: np.ndarray, right: np.ndarray, disp: np.ndarray, window: in
 
 
 def refine_disparity(left: np.ndarray, right: np.ndarray, disp: np.ndarray, window: int,
-                     sigma: float = 1.0, max_dev: float = 1.0, dark: int = 0) -> np.ndarray:
+                     sigma: float = 1.0, max_dev: float = 1.0, dark: int = 0,
+                     pixels: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Continuous window-SSD minimum within +-``max_dev`` of StereoBM's disparity.
 
     Parameters
@@ -135,6 +136,10 @@ def refine_disparity(left: np.ndarray, right: np.ndarray, disp: np.ndarray, wind
     max_dev : float
         Largest change of a disparity [px] (BM's whole-pixel search is
         trusted to +-1 px; LR check and median filter already ran).
+    pixels : (rows, cols) of int ndarrays, optional
+        Refine only these pixels (e.g. the ones kept after thinning: the
+        cost is the gathering of the window sums, per pixel); default all
+        pixels with a disparity.
 
     Returns
     -------
@@ -145,7 +150,12 @@ def refine_disparity(left: np.ndarray, right: np.ndarray, disp: np.ndarray, wind
     """
     disp = np.asarray(disp, np.float32)
     out = disp.copy()
-    v, u = np.nonzero(disp > 0)
+    if pixels is None:
+        v, u = np.nonzero(disp > 0)
+    else:
+        v, u = (np.asarray(a, dtype=np.intp) for a in pixels)
+        inside = disp[v, u] > 0
+        v, u = v[inside], u[inside]
     if u.size == 0:
         return out
     L, R = _smooth(left, sigma), _smooth(right, sigma)

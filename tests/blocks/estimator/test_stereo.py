@@ -92,9 +92,12 @@ def test_thinning_budget_and_seed(tilted_plane):
 
 def test_roi_matches_full_frame_inside(tilted_plane):
     left, right, depth = tilted_plane
-    full = stereo_points(left, right, RIG, StereoConfig())
+    # no thinning: the sub-pixel refinement runs on the kept pixels, and random thinning
+    # keeps different pixels of a full frame and of a crop
+    every = StereoConfig(thin_fraction=1.0, max_points=0)
+    full = stereo_points(left, right, RIG, every)
     roi = (200, 150, 420, 330)
-    part = stereo_points(left, right, RIG, StereoConfig(), roi=roi)
+    part = stereo_points(left, right, RIG, every, roi=roi)
     inside = np.zeros(depth.shape, bool)
     inside[150:330, 200:420] = True
     assert not (part.valid & ~inside).any()

@@ -91,7 +91,9 @@ def test_rendered_paddle_disparity_against_depth_buffer(paddle_frame):
     truth = RIG.fx * RIG.baseline / fr.depth
     errors = {}
     for refine in (False, True):
-        res = stereo_points(fr.left, fr.right, RIG, StereoConfig(subpixel_refine=refine))
+        # every valid pixel kept (no thinning), so every one is refined
+        res = stereo_points(fr.left, fr.right, RIG, StereoConfig(subpixel_refine=refine, thin_fraction=1.0,
+                                                                 max_points=0))
         for m in (0, 1):  # 0: bus, 1: solar paddle
             k = res.valid & (material == m)
             assert k.sum() > 3000
