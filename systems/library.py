@@ -56,7 +56,9 @@ def proximity(stop_time: float = 1000.0) -> SystemStructure:
     # declaration order = Gauss-Seidel stepping order: the camera samples the plant at t,
     # the estimate and command follow in the same tick, the dynamics applies it over [t, t+h]
     cam = s.add("camera", FMU["camera"], 5.0)
-    est = s.add("estimator", FMU["estimator"], 0.1)
+    # the filters predict at 0.2 s (25 predictions per image): the controller at 0.1 s
+    # reads an estimate at most 0.1 s old (2 mm at the manoeuvre's 2 cm/s)
+    est = s.add("estimator", FMU["estimator"], 0.2)
     ctl = s.add("controller", FMU["controller"], 0.1)
     dyn = s.add("dynamics", FMU["dynamics"], 0.1)
     s.initialization_order = ["dynamics", "camera", "estimator", "controller"]
