@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from blocks.estimator.block import VisionEstimatorBlock
-from blocks.estimator.icp import icp
+from blocks.estimator.registration import register
 from blocks.estimator.stereo import stereo_points
 from blocks.frames import dcm
 from systems.scenario_reports import figure, vector
@@ -32,7 +32,9 @@ def overlay_points(block: VisionEstimatorBlock, left: str, right: str, q_TC0: np
     out = {"image": img_l, "measured_uv": np.empty((0, 2)), "model_uv": np.empty((0, 2)), "ok": False}
     if st.n_points == 0 or surf.n_points == 0:
         return out
-    res = icp(st.points_C, surf.points_T, surf.normals_T, q_TC0, r_CT_C0, pipe.icp_config)
+    # as the estimator does: ICP, then again on the front surface at the first result
+    res, surf = register(st.points_C, pipe.front, rig, q_TC0, r_CT_C0, pipe.icp_config, pipe.n_model_points,
+                         passes=2, first_front=surf)
     model_C = res.r_CT_C + surf.points_T @ dcm(res.q_TC)  # p_C = r_CT_C + D_CT X_T, D_CT = D_TC^T
     out.update(measured_uv=rig.project(st.points_C)[0], model_uv=rig.project(model_C)[0], ok=bool(res.ok),
                n_points=st.n_points, residual=float(res.residual))
