@@ -128,7 +128,12 @@ def _cmd_run(args) -> int:
     print(f"rpo: {result.sim_time:.1f} s simulated in {time.perf_counter() - t0:.2f} s "
           f"({result.real_time_factor:.1f}x real time); results in {result.csv_path}")
     if report is not None:
-        report.write(structure, result, out, watchers)
+        try:
+            report.write(structure, result, out, watchers)
+        except Exception as exc:  # noqa: BLE001 - a report bug must not hide the results on disk
+            print(f"rpo: error: the {structure.name} report failed ({type(exc).__name__}: {exc}); "
+                  f"the results are in {result.csv_path}", file=sys.stderr)
+            return 1
         print(f"rpo: summary and figures in {out}/")
     return 0
 

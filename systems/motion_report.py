@@ -30,15 +30,16 @@ def motion_errors(s: np.ndarray) -> dict[str, np.ndarray]:
 def motion_report(structure, result, out_dir: Path, images: dict | None = None) -> dict:
     s = result.samples
     e = motion_errors(s)
-    after = (e["t"] >= CONVERGED_S) & (s["estimator.est_valid"] > 0.5)
+    converged = CONVERGED_S if e["t"][-1] > 2 * CONVERGED_S else 0.0  # a short run: judge all of it
+    after = (e["t"] >= converged) & (s["estimator.est_valid"] > 0.5)
     n = s["estimator.images_processed"]
     new = np.flatnonzero(np.diff(n) > 0) + 1
     reliable = int(np.sum(s["estimator.meas_reliable"][new] > 0.5)) + int(s["estimator.meas_reliable"][0] > 0.5)
     n_img = int(n[-1])
     summary = {
         "simulated [s]": float(e["t"][-1]),
-        f"attitude error after {CONVERGED_S:.0f} s, median / p95 / max [deg]": _stats(e["att_deg"][after]),
-        f"position error after {CONVERGED_S:.0f} s, median / p95 / max [m]": _stats(e["pos_m"][after]),
+        f"attitude error after {converged:.0f} s, median / p95 / max [deg]": _stats(e["att_deg"][after]),
+        f"position error after {converged:.0f} s, median / p95 / max [m]": _stats(e["pos_m"][after]),
         "images processed": n_img,
         "measurements reliable / unreliable": [reliable, n_img - reliable],
         "wall time [s]": result.wall_time,

@@ -62,20 +62,21 @@ def proximity_report(structure, result, out_dir: Path, images: dict | None = Non
     """Write summary.txt/.json and fig11..fig14 PNGs into ``out_dir``; return the summary."""
     s = result.samples
     e = errors(s)
-    after = e["t"] >= SETTLE_S
+    settle = SETTLE_S if e["t"][-1] > 2 * SETTLE_S else 0.0  # a short run: judge all of it
+    after = e["t"] >= settle
     err = e["pos_err_T"][after]
     n_img = int(s["estimator.images_processed"][-1])
     reliable = _reliable_count(s)
     summary = {
         "simulated [s]": float(e["t"][-1]),
-        "position error after 60 s, max |X_T|,|Y_T|,|Z_T| [m]": np.abs(err).max(axis=0).tolist(),
-        "position error after 60 s, RMS X_T,Y_T,Z_T [m]": np.sqrt((err ** 2).mean(axis=0)).tolist(),
-        "max |position error| after 60 s [m]": float(np.linalg.norm(err, axis=1).max()),
+        f"position error after {settle:.0f} s, max |X_T|,|Y_T|,|Z_T| [m]": np.abs(err).max(axis=0).tolist(),
+        f"position error after {settle:.0f} s, RMS X_T,Y_T,Z_T [m]": np.sqrt((err ** 2).mean(axis=0)).tolist(),
+        f"max |position error| after {settle:.0f} s [m]": float(np.linalg.norm(err, axis=1).max()),
         "theta_LOS max over the run [deg]": float(np.nanmax(e["theta_LOS_deg"])),
-        "theta_LOS max after 60 s [deg]": float(np.nanmax(e["theta_LOS_deg"][after])),
-        "estimation error |r_CT_C| after 60 s, median / max [m]":
+        f"theta_LOS max after {settle:.0f} s [deg]": float(np.nanmax(e["theta_LOS_deg"][after])),
+        f"estimation error |r_CT_C| after {settle:.0f} s, median / max [m]":
             [float(np.nanmedian(e["est_pos_err"][after])), float(np.nanmax(e["est_pos_err"][after]))],
-        "estimation error attitude after 60 s, median / max [deg]":
+        f"estimation error attitude after {settle:.0f} s, median / max [deg]":
             [float(np.nanmedian(e["est_att_err_deg"][after])), float(np.nanmax(e["est_att_err_deg"][after]))],
         "images processed": n_img,
         "measurements reliable / unreliable": [reliable, max(n_img - reliable, 0)],

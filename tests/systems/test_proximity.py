@@ -80,3 +80,21 @@ def test_libcosim_runs_the_same_ssp_and_agrees(shipped, tmp_path):
     for name in record:
         np.testing.assert_allclose(theirs[name], ours[name][1:], atol=0.25)
     assert np.linalg.norm([theirs[n][-1] - theirs[n][0] for n in record]) > 0.1  # it moved
+
+
+def test_report_writes_summary_and_figures(shipped, nominal, tmp_path):
+    from systems.proximity_report import proximity_report
+
+    summary = proximity_report(shipped("proximity"), nominal, tmp_path)
+    for name in ("summary.txt", "summary.json", "fig11_path_T.png", "fig12_xyz_T.png", "fig13_fov.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert summary["images processed"] == int(STOP / 5.0)
+    assert max(summary["position error after 60 s, max |X_T|,|Y_T|,|Z_T| [m]"]) <= 0.5
+
+
+def test_report_of_a_run_shorter_than_the_settling_time(shipped, tmp_path):
+    from systems.proximity_report import proximity_report
+
+    short = simulate_system(shipped("proximity"), 10.0)
+    summary = proximity_report(shipped("proximity"), short, tmp_path)  # judged over the whole run
+    assert "max |position error| after 0 s [m]" in summary and summary["images processed"] == 2
