@@ -27,6 +27,9 @@ def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                    metavar=("X", "Y", "Z", "W"), help="attitude of {T} relative to {C}, scalar-last")
     p.add_argument("--sun-C", dest="sun_C", nargs=3, type=float, default=[0.0, 1.0, 0.0],
                    metavar=("X", "Y", "Z"), help="direction toward the Sun in {C}")
+    p.add_argument("--results", type=Path, default=None,
+                   help="take the pose from a run's results.csv (dynamics.r_CT_C, q_TC, sun_C) at --time")
+    p.add_argument("--time", type=float, default=None, help="scenario time [s] to read from --results")
     p.add_argument("--out", type=Path, default=Path("."), help="output folder (created)")
     p.add_argument("--target", default="", help="mesh file of the target in {T} ('' = default satellite)")
     p.add_argument("--scale", type=float, default=1.0, help="mesh units -> m")
@@ -56,6 +59,8 @@ def run(args: argparse.Namespace) -> int:
     from renderer.render import Renderer
     from renderer.target import target_from_spec
 
+    if args.results is not None:
+        args.r_CT_C, args.q_TC, args.sun_C = pose_from_results(args.results, args.time)
     rig = StereoRig(args.width, args.height, args.hfov_deg, args.baseline)
     r = Renderer(target_from_spec(args.target, args.scale), rig,
                  Sensor(exposure=args.exposure, read_noise=args.noise, seed=args.seed), backend=args.backend)
@@ -70,6 +75,26 @@ def run(args: argparse.Namespace) -> int:
     if not f.in_fov:
         print("note: the target is not in the field of view of both cameras", file=sys.stderr)
     return 0
+
+
+def pose_from_results(path: Path, t: float | None) -> tuple[list, list, list]:
+    """``r_CT_C``, ``q_TC``, ``sun_C`` of the dynamics at the sample nearest ``t`` of a results CSV."""
+    from fmpy.util import read_csv
+
+    if t is None:
+        raise RpoError("rpo render: --results needs --time")
+    if not Path(path).is_file():
+        raise RpoError(f"rpo render: results file not found: {path}")
+    data = read_csv(str(path))
+    columns = {"r_CT_C": 3, "q_TC": 4, "sun_C": 3}
+    missing = [f"dynamics.{n}[1]" for n in columns if f"dynamics.{n}[1]" not in data.dtype.names]
+    if missing:
+        raise RpoError(f"rpo render: {path} has no columns {missing} (record the dynamics' outputs)")
+    times = data["time"]
+    if not times[0] - 1e-9 <= t <= times[-1] + 1e-9:
+        raise RpoError(f"rpo render: --time {t} s outside the run ({times[0]:g} .. {times[-1]:g} s)")
+    row = data[int(np.argmin(np.abs(times - t)))]
+    return tuple([float(row[f"dynamics.{n}[{i}]"]) for i in range(1, size + 1)] for n, size in columns.items())
 
 
 def main(argv: list[str] | None = None) -> int:
