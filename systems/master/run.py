@@ -116,6 +116,7 @@ def simulate_system(structure: SystemStructure, stop_time: float | None = None, 
         recorder = _Recording(slaves, record)
         cpu = {name: 0.0 for name in slaves}
         schedule = [(name, decimation[name]) for name in order]
+        fed = {name for name in slaves if transfers.routes.get(name)}
         for w in watchers:
             w.on_start(recorder.columns, t0, t0 + n_ticks * h0)
         ok, message = False, ""
@@ -131,7 +132,8 @@ def simulate_system(structure: SystemStructure, stop_time: float | None = None, 
                         continue
                     c0 = time.perf_counter()
                     h = min(k, n_ticks - n) * h0
-                    transfers.feed(name)
+                    if name in fed:
+                        transfers.feed(name)
                     slaves[name].do_step(t, h)
                     values = transfers.read_outputs(name)
                     for w in step_watchers:

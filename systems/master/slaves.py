@@ -77,7 +77,10 @@ class Slave:
 
     def do_step(self, t: float, h: float) -> None:
         self.t = t
-        self._call("fmi2DoStep", self._fmu.doStep, currentCommunicationPoint=t, communicationStepSize=h)
+        try:  # inline rather than through _call: this is the per-step hot path
+            self._fmu.doStep(t, h)
+        except Exception as exc:  # noqa: BLE001 - becomes an FmuStepError with the FMU's log
+            raise self._error("fmi2DoStep", exc) from None
         self.steps += 1
 
     def close(self) -> None:
@@ -146,11 +149,15 @@ class Slave:
     def _call(self, function: str, fn, *args, **kwargs):
         try:
             return fn(*args, **kwargs)
-        except FMICallException as exc:
+        except Exception as exc:  # noqa: BLE001 - every failure becomes an FmuStepError
+            raise self._error(function, exc) from None
+
+    def _error(self, function: str, exc: Exception) -> FmuStepError:
+        if isinstance(exc, FMICallException):
             status = _STATUS[exc.status] if 0 <= exc.status < len(_STATUS) else str(exc.status)
-            raise FmuStepError(self.name, self.t, function, status, self.log) from None
-        except Exception as exc:  # ctypes / instantiate failures carry no FMI status
-            raise FmuStepError(self.name, self.t, function, "error", self.log + [str(exc)]) from None
+            return FmuStepError(self.name, self.t, function, status, self.log)
+        # ctypes / instantiate failures carry no FMI status
+        return FmuStepError(self.name, self.t, function, "error", self.log + [str(exc)])
 
 
 @contextmanager
