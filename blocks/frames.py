@@ -12,10 +12,10 @@ Convention, used everywhere in rpo-cosim:
   kinematics ``dD_TI/dt = -[omega_IT_T x] D_TI``.
 * Quaternions are kept with ``w >= 0`` at block outputs (sign canonical).
 
-scipy's ``Rotation`` is the reference implementation. Three helpers are written
-out by formula because they sit in per-step paths where constructing a
-``Rotation`` costs ~25 us a call (10x the arithmetic): :func:`dcm`,
-:func:`compose` and :func:`quat_rate` (which scipy does not offer at all);
+scipy's ``Rotation`` is the reference implementation. :func:`dcm`,
+:func:`compose` and :func:`quat_rate` sit in per-step paths where constructing
+a ``Rotation`` costs ~25 us a call (10x the arithmetic), so they wrap the
+float formulas of :mod:`blocks.rotation_kernels` (scipy has no rate at all);
 ``tests/blocks/test_frames.py`` checks each against scipy.
 """
 
@@ -24,17 +24,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from blocks import rotation_kernels as rk
+
 IDENTITY_Q = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 def dcm(q_AB: np.ndarray) -> np.ndarray:
     """Direction cosine matrix ``D_AB`` of the quaternion ``q_AB`` (normalised first)."""
-    x, y, z, w = np.asarray(q_AB, dtype=float) / np.linalg.norm(q_AB)
-    return np.array([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
-    ])
+    return np.array(rk.dcm_rows(rk.canonical(tuple(map(float, q_AB))))).reshape(3, 3)
 
 
 def quat(D_AB: np.ndarray) -> np.ndarray:
@@ -44,21 +41,12 @@ def quat(D_AB: np.ndarray) -> np.ndarray:
 
 def canonical(q: np.ndarray) -> np.ndarray:
     """Normalised quaternion with a non-negative scalar part."""
-    q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q)
-    return -q if q[3] < 0 else q
+    return np.array(rk.canonical(tuple(map(float, q))))
 
 
 def compose(q_AB: np.ndarray, q_BC: np.ndarray) -> np.ndarray:
     """``q_AC`` from ``q_AB`` and ``q_BC`` (so ``D_AC = D_AB @ D_BC``): Hamilton product."""
-    x1, y1, z1, w1 = q_AB
-    x2, y2, z2, w2 = q_BC
-    return canonical(np.array([
-        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-    ]))
+    return np.array(rk.compose(tuple(map(float, q_AB)), tuple(map(float, q_BC))))
 
 
 def inverse(q_AB: np.ndarray) -> np.ndarray:
@@ -76,17 +64,9 @@ def quat_rate(q_AB: np.ndarray, omega_BA_A: np.ndarray) -> np.ndarray:
     """Time derivative of ``q_AB`` for body {A} turning at ``omega_BA_A``.
 
     ``dq/dt = 0.5 * [-omega, 0] (x) q`` (Hamilton product, scalar-last),
-    equivalent to ``dD_AB/dt = -[omega x] D_AB``. Written by hand because
-    scipy's ``Rotation`` has no rate.
+    equivalent to ``dD_AB/dt = -[omega x] D_AB``.
     """
-    x, y, z, w = q_AB
-    wx, wy, wz = omega_BA_A
-    return 0.5 * np.array([
-        -w * wx + y * wz - z * wy,
-        -w * wy + z * wx - x * wz,
-        -w * wz + x * wy - y * wx,
-        x * wx + y * wy + z * wz,
-    ])
+    return np.array(rk.quat_rate(tuple(map(float, q_AB)), tuple(map(float, omega_BA_A))))
 
 
 def skew(v: np.ndarray) -> np.ndarray:

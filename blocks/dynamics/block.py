@@ -17,7 +17,7 @@ from blocks.dynamics.actuators import saturate_force, wheel_torque
 from blocks.dynamics.attitude import inertia_problems, inertia_tuples
 from blocks.dynamics.orbit import R_E, elements_to_inertial, hill_frame, hill_to_inertial, j2_acceleration
 from blocks.dynamics.propagator import ZERO3, Model, rk4_step
-from blocks.dynamics.rotation_kernels import canonical, compose_inv, dcm_rows, mat_vec, quat_from_rows
+from blocks.rotation_kernels import canonical, compose_inv, dcm_rows, mat_vec, quat_from_rows
 from blocks.dynamics.sensors import Gyro
 from blocks.dynamics.spec import SPEC
 from blocks.errors import ParameterError, PortError

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 from blocks.dynamics.attitude import euler_rates
 from blocks.dynamics.orbit import gravity_pair
-from blocks.dynamics.rotation_kernels import dcm_rows, mat_t_vec, quat_rate
+from blocks.rotation_kernels import dcm_rows, mat_t_vec, quat_rate
 
 State = tuple[float, ...]
 Vec = tuple[float, float, float]

@@ -5,7 +5,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from blocks import frames
-from blocks.dynamics import rotation_kernels as rk
+from blocks import rotation_kernels as rk
 
 
 def _random_quats(n, seed):

@@ -1,12 +1,12 @@
-"""Scalar quaternion kernels for the integrator's hot loop.
+"""Scalar quaternion kernels on plain floats: the one copy of each formula.
 
 Same convention as :mod:`blocks.frames` (scalar-last ``[x, y, z, w]``,
 ``v_A = D_AB v_B``, scipy's ``Rotation`` as the reference) and tested
-against it element by element (``tests/blocks/dynamics/test_dynamics_kernels.py``).
-They exist only because a scipy ``Rotation`` call costs 10-50 µs on the
-target machines (``compose`` 35 µs, ``quat`` 48 µs) while the dynamics block
-has a budget of ~100 µs for a whole 0.1 s step, with four right-hand-side
-evaluations each rotating a vector. Use :mod:`blocks.frames` everywhere else.
+against scipy element by element (``tests/blocks/test_rotation_kernels.py``).
+They exist because a scipy ``Rotation`` call costs 10-50 µs on the target
+machines (``compose`` 35 µs, ``quat`` 48 µs) while the dynamics integrator has
+~100 µs for a whole 0.1 s step. :mod:`blocks.frames` wraps them for ndarray
+callers; the integrator's hot loop calls them directly on tuples.
 """
 
 from __future__ import annotations
@@ -57,19 +57,20 @@ def mat_t_vec(D: tuple[float, ...], v: Vec) -> Vec:
             D[2] * a + D[5] * b + D[8] * c)
 
 
-def compose_inv(q_AB: Quat, q_CB: Quat) -> Quat:
-    """``q_AC = q_AB (x) q_CB^-1``, i.e. ``D_AC = D_AB D_CB^T``; ``w >= 0``.
-
-    The Hamilton product that :func:`blocks.frames.compose` computes through
-    scipy, with the second factor conjugated.
-    """
+def compose(q_AB: Quat, q_BC: Quat) -> Quat:
+    """``q_AC = q_AB (x) q_BC`` (Hamilton product), i.e. ``D_AC = D_AB D_BC``; ``w >= 0``."""
     ax, ay, az, aw = q_AB
-    bx, by, bz, bw = -q_CB[0], -q_CB[1], -q_CB[2], q_CB[3]
+    bx, by, bz, bw = q_BC
     x = aw * bx + bw * ax + ay * bz - az * by
     y = aw * by + bw * ay + az * bx - ax * bz
     z = aw * bz + bw * az + ax * by - ay * bx
     w = aw * bw - ax * bx - ay * by - az * bz
     return canonical((x, y, z, w))
+
+
+def compose_inv(q_AB: Quat, q_CB: Quat) -> Quat:
+    """``q_AC = q_AB (x) q_CB^-1``, i.e. ``D_AC = D_AB D_CB^T``; ``w >= 0``."""
+    return compose(q_AB, (-q_CB[0], -q_CB[1], -q_CB[2], q_CB[3]))
 
 
 def quat_from_rows(D: tuple[float, ...]) -> Quat:
