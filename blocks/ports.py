@@ -246,6 +246,11 @@ class Block:
     """
 
     spec: ClassVar[BlockSpec]
+    #: True for blocks that treat NaN/inf/unreadable inputs as data (a flag and a
+    #: coast, e.g. the estimator and the controller) and coerce their inputs in
+    #: ``step`` themselves: the FMU wrapper then hands the values over unchecked
+    #: instead of answering fmi2Discard.
+    accepts_bad_inputs: ClassVar[bool] = False
 
     def __init__(self, params: Mapping[str, Any] | None = None) -> None:
         self.params = self.spec.resolve_params(params)

@@ -161,6 +161,8 @@ class BlockFmu(Fmi2Slave):
         return True
 
     def _checked_inputs(self) -> dict[str, Any]:
+        if self.block_class.accepts_bad_inputs:
+            return self._gather(self.block_class.spec.inputs)  # the block flags bad values itself
         # hot path (every step): real vectors go straight from the FMI scalars into one
         # array each, checked with a single sum; other kinds through blocks.ports.coerce
         values, out = self._values, {}

@@ -53,6 +53,8 @@ class ControllerBlock(Block):
         A gain or boundary layer <= 0, a waypoint table out of order, etc.
     """
 
+    accepts_bad_inputs = True  # NaN or unreadable inputs: flagged and coasted, never an FMI error
+
     spec = SPEC
 
     def __init__(self, params: Mapping[str, Any] | None = None) -> None:

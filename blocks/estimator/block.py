@@ -64,6 +64,8 @@ class VisionEstimatorBlock(Block):
         missing mesh file :class:`renderer.target.MeshFileError`.
     """
 
+    accepts_bad_inputs = True  # NaN or unreadable inputs: flagged and coasted, never an FMI error
+
     spec = SPEC
 
     def __init__(self, params: Mapping[str, Any] | None = None) -> None:
