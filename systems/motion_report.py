@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from blocks.frames import angle_between, canonical
-from systems.scenario_reports import figure, vector, write_summary
+from systems.scenario_reports import figure, reliable_count, vector, write_summary
 
 CONVERGED_S = 20.0
 
@@ -32,10 +32,8 @@ def motion_report(structure, result, out_dir: Path, images: dict | None = None) 
     e = motion_errors(s)
     converged = CONVERGED_S if e["t"][-1] > 2 * CONVERGED_S else 0.0  # a short run: judge all of it
     after = (e["t"] >= converged) & (s["estimator.est_valid"] > 0.5)
-    n = s["estimator.images_processed"]
-    new = np.flatnonzero(np.diff(n) > 0) + 1
-    reliable = int(np.sum(s["estimator.meas_reliable"][new] > 0.5)) + int(s["estimator.meas_reliable"][0] > 0.5)
-    n_img = int(n[-1])
+    reliable = reliable_count(s)
+    n_img = int(s["estimator.images_processed"][-1])
     summary = {
         "simulated [s]": float(e["t"][-1]),
         f"attitude error after {converged:.0f} s, median / p95 / max [deg]": _stats(e["att_deg"][after]),

@@ -14,7 +14,7 @@ import numpy as np
 
 from blocks.frames import angle_between, dcm
 from systems.master.observers import Observer
-from systems.scenario_reports import figure, vector, write_summary
+from systems.scenario_reports import figure, reliable_count, vector, write_summary
 
 FIG14_TIMES = (5.0, 450.0, 700.0, 750.0, 1000.0)
 SETTLE_S = 60.0  # the paper's transient; the error bounds apply after it
@@ -66,7 +66,7 @@ def proximity_report(structure, result, out_dir: Path, images: dict | None = Non
     after = e["t"] >= settle
     err = e["pos_err_T"][after]
     n_img = int(s["estimator.images_processed"][-1])
-    reliable = _reliable_count(s)
+    reliable = reliable_count(s)
     summary = {
         "simulated [s]": float(e["t"][-1]),
         f"position error after {settle:.0f} s, max |X_T|,|Y_T|,|Z_T| [m]": np.abs(err).max(axis=0).tolist(),
@@ -93,13 +93,6 @@ def proximity_report(structure, result, out_dir: Path, images: dict | None = Non
 
         fig14(structure, s, images, out_dir / "fig14_images.png")
     return summary
-
-
-def _reliable_count(s: np.ndarray) -> int:
-    # meas_reliable holds the class of the last processed image: count it where the count increments
-    n = s["estimator.images_processed"]
-    new = np.flatnonzero(np.diff(n) > 0) + 1
-    return int(np.sum(s["estimator.meas_reliable"][new] > 0.5))
 
 
 def _fig11(e, out_dir: Path) -> None:

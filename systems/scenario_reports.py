@@ -15,6 +15,19 @@ def vector(samples: np.ndarray, name: str, n: int = 3) -> np.ndarray:
     return np.column_stack([samples[f"{name}[{i}]"] for i in range(1, n + 1)])
 
 
+def reliable_count(samples: np.ndarray) -> int:
+    """Images the estimator classified reliable.
+
+    ``meas_reliable`` holds the class of the last processed image: read it
+    where ``images_processed`` grows, and at t0 for the picture of the
+    initialisation.
+    """
+    n = samples["estimator.images_processed"]
+    new = np.flatnonzero(np.diff(n) > 0) + 1
+    first = int(n[0] > 0 and samples["estimator.meas_reliable"][0] > 0.5)
+    return int(np.sum(samples["estimator.meas_reliable"][new] > 0.5)) + first
+
+
 def write_summary(out_dir: Path, title: str, rows: dict) -> None:
     """``summary.txt`` (aligned, human) and ``summary.json`` (machine) in ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -49,11 +49,6 @@ def gauss_seidel_order(names: list[str], edges: Iterable[tuple[str, str]]) -> li
     return order
 
 
-def due(tick: int, decimation: int) -> bool:
-    """Whether a component of decimation ``k`` steps at ``tick``."""
-    return tick % decimation == 0
-
-
 def tick_count(start: float, stop: float, base_step: float) -> int:
     """Number of base ticks from ``start`` to ``stop`` (stop rounded to a tick)."""
     n = round((stop - start) / base_step)
