@@ -26,3 +26,25 @@ def ramp_fmu(fmu_dir) -> Path:
     from fmus.build import build_fmu
 
     return build_fmu(FIXTURES / "rpo_testramp_fmu.py", fmu_dir)
+
+
+@pytest.fixture(scope="session")
+def init_error():
+    """``init_error(fmu, **params)``: the message a built FMU gives for bad parameters.
+
+    Runs the FMU alone for one step in the project's master (which always
+    terminates and frees it) and returns the FmuStepError text, or "" if it ran.
+    """
+    from systems.errors import FmuStepError
+    from systems.master.run import simulate_system
+    from systems.structure import SystemStructure
+
+    def run(fmu, **params) -> str:
+        s = SystemStructure("init_error", base_step=0.1)
+        s.add("fmu", fmu, 0.1, **params)
+        try:
+            simulate_system(s, 0.1)
+        except FmuStepError as exc:
+            return str(exc)
+        return ""
+    return run

@@ -53,25 +53,9 @@ def test_built_fmu_runs_alone_like_the_block(controller_fmu):
 
 
 @pytest.mark.fmu
-def test_built_fmu_bad_parameter_is_reported_by_name(controller_fmu, capfd):
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    md = read_model_description(str(controller_fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(controller_fmu)),
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="ctl")
-    slave.instantiate(loggingOn=True)
-    slave.setupExperiment(startTime=0.0)
-    slave.setReal([vr["eps_p"]], [0.0])
-    slave.enterInitializationMode()
-    try:
-        slave.exitInitializationMode()
-    except Exception:  # FMPy raises on fmi2Error in some versions; the log is what counts
-        pass
-    finally:
-        slave.freeInstance()
-    assert "eps_p must be > 0, got 0.0" in capfd.readouterr().out
+def test_built_fmu_bad_parameter_is_reported_by_name(controller_fmu, init_error):
+    message = init_error(controller_fmu, eps_p=0.0)
+    assert "eps_p must be > 0, got 0.0" in message and "fmi2ExitInitializationMode" in message
 
 
 @pytest.mark.fmu

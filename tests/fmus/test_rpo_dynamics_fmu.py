@@ -76,22 +76,6 @@ def test_built_fmu_runs_alone_like_the_block(dynamics_fmu):
 
 
 @pytest.mark.fmu
-def test_built_fmu_bad_parameter_is_reported_by_name(dynamics_fmu, capfd):
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    md = read_model_description(str(dynamics_fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(dynamics_fmu)),
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="dyn")
-    slave.instantiate(loggingOn=True)
-    slave.setupExperiment(startTime=0.0)
-    slave.setReal([vr["m_C"]], [-1.0])
-    slave.enterInitializationMode()
-    try:
-        slave.exitInitializationMode()
-    except Exception:  # FMPy raises on fmi2Error; the log is what counts
-        pass
-    finally:
-        slave.freeInstance()
-    assert "m_C must be > 0, got -1.0" in capfd.readouterr().out
+def test_built_fmu_bad_parameter_is_reported_by_name(dynamics_fmu, init_error):
+    message = init_error(dynamics_fmu, m_C=-1.0)
+    assert "m_C must be > 0, got -1.0" in message and "fmi2ExitInitializationMode" in message

@@ -97,23 +97,6 @@ def test_built_fmu_estimates_like_the_block_and_flags_corrupt_images(estimator_f
 
 
 @pytest.mark.fmu
-def test_built_fmu_bad_parameter_is_reported_by_name(estimator_fmu, capfd, tmp_path):
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    md = read_model_description(str(estimator_fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(estimator_fmu), tmp_path / "y"),
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="est")
-    fmu.instantiate(loggingOn=True)
-    try:
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.setReal([vr["m_C"]], [-1.0])
-        try:
-            fmu.exitInitializationMode()
-        except Exception:  # FMPy raises on fmi2Error in some versions; the log is what counts
-            pass
-    finally:
-        fmu.fmi2FreeInstance(fmu.component)
-    assert "m_C must be > 0, got -1.0" in capfd.readouterr().out
+def test_built_fmu_bad_parameter_is_reported_by_name(estimator_fmu, init_error):
+    message = init_error(estimator_fmu, m_C=-1.0)
+    assert "m_C must be > 0, got -1.0" in message and "fmi2ExitInitializationMode" in message
