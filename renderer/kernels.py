@@ -216,6 +216,15 @@ def rasterise(sx, sy, q, ok, faces, qbuf, fbuf, n_bands):
                             fbuf[yy, xx] = f
 
 
+@njit(cache=True, inline="always")
+def _pixel_point_T(r, c, z, R_Tcam, o_T, fx, fy, cx, cy):
+    """Point in {T} seen at pixel (row r, column c) at depth z (pinhole back-projection)."""
+    xc, yc = (c - cx) * z / fx, (r - cy) * z / fy
+    return (R_Tcam[0, 0] * xc + R_Tcam[0, 1] * yc + R_Tcam[0, 2] * z + o_T[0],
+            R_Tcam[1, 0] * xc + R_Tcam[1, 1] * yc + R_Tcam[1, 2] * z + o_T[1],
+            R_Tcam[2, 0] * xc + R_Tcam[2, 1] * yc + R_Tcam[2, 2] * z + o_T[2])
+
+
 @njit(parallel=True, cache=True)
 def shadow_lookup(depth, fbuf, R_Tcam, o_T, intr, smap, L_T, s_par, lit):
     """Sun visibility per pixel from an orthographic shadow map (2x2 PCF).
@@ -235,10 +244,7 @@ def shadow_lookup(depth, fbuf, R_Tcam, o_T, intr, smap, L_T, s_par, lit):
                 lit[r, c] = 0.0
                 continue
             z = depth[r, c]
-            xc, yc = (c - cx) * z / fx, (r - cy) * z / fy
-            p0 = R_Tcam[0, 0] * xc + R_Tcam[0, 1] * yc + R_Tcam[0, 2] * z + o_T[0]
-            p1 = R_Tcam[1, 0] * xc + R_Tcam[1, 1] * yc + R_Tcam[1, 2] * z + o_T[1]
-            p2 = R_Tcam[2, 0] * xc + R_Tcam[2, 1] * yc + R_Tcam[2, 2] * z + o_T[2]
+            p0, p1, p2 = _pixel_point_T(r, c, z, R_Tcam, o_T, fx, fy, cx, cy)
             sa = (L_T[0, 0] * p0 + L_T[0, 1] * p1 + L_T[0, 2] * p2 + rad) * tpm - 0.5
             sb = (L_T[1, 0] * p0 + L_T[1, 1] * p1 + L_T[1, 2] * p2 + rad) * tpm - 0.5
             hs = L_T[2, 0] * p0 + L_T[2, 1] * p1 + L_T[2, 2] * p2
@@ -272,10 +278,7 @@ def shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, sun_T, a
                 out[r, c] = 0.0
                 continue
             z = depth[r, c]
-            xc, yc = (c - cx) * z / fx, (r - cy) * z / fy
-            p0 = R_Tcam[0, 0] * xc + R_Tcam[0, 1] * yc + R_Tcam[0, 2] * z + o_T[0]
-            p1 = R_Tcam[1, 0] * xc + R_Tcam[1, 1] * yc + R_Tcam[1, 2] * z + o_T[1]
-            p2 = R_Tcam[2, 0] * xc + R_Tcam[2, 1] * yc + R_Tcam[2, 2] * z + o_T[2]
+            p0, p1, p2 = _pixel_point_T(r, c, z, R_Tcam, o_T, fx, fy, cx, cy)
             v0, v1, v2 = o_T[0] - p0, o_T[1] - p1, o_T[2] - p2
             vn = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
             v0, v1, v2 = v0 / vn, v1 / vn, v2 / vn
