@@ -17,10 +17,10 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from systems.cli import ensure_fmus_built  # noqa: E402
-from systems.library import SYSTEMS  # noqa: E402
-from systems.master.run import simulate_system  # noqa: E402
-from systems.ssp import read_system  # noqa: E402
+from rpo.systems.cli import ensure_fmus_built  # noqa: E402
+from rpo.systems.library import SYSTEMS  # noqa: E402
+from rpo.systems.master.run import simulate_system  # noqa: E402
+from rpo.systems.ssp import read_system  # noqa: E402
 
 
 def run(name: str, stop: float):

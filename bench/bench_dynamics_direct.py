@@ -20,10 +20,10 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from blocks import frames
-from blocks.dynamics import DynamicsBlock
-from blocks.dynamics.orbit import MU, R_E
-from blocks.dynamics.propagator import derivative
+from rpo.blocks import frames
+from rpo.blocks.dynamics import DynamicsBlock
+from rpo.blocks.dynamics.orbit import MU, R_E
+from rpo.blocks.dynamics.propagator import derivative
 
 DT = 0.1
 T_RUN = 1200.0

@@ -22,9 +22,9 @@ os.environ.setdefault("NUMBA_CACHE_DIR", os.path.expanduser("~/.cache/rpo-cosim/
 import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from blocks.estimator.block import VisionEstimatorBlock  # noqa: E402
-from blocks.frames import angle_between  # noqa: E402
-from renderer.block import CameraBlock  # noqa: E402
+from rpo.blocks.estimator.block import VisionEstimatorBlock  # noqa: E402
+from rpo.blocks.frames import angle_between  # noqa: E402
+from rpo.renderer.block import CameraBlock  # noqa: E402
 
 STAGES = ("decode", "front_surface", "stereo", "icp", "filters")
 IMAGE_PERIOD, STEP = 5.0, 0.5

@@ -24,12 +24,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from blocks.estimator.front_surface import FrontSurfaceModel  # noqa: E402
-from blocks.estimator.icp import IcpConfig  # noqa: E402
-from blocks.estimator.registration import register  # noqa: E402
-from blocks.estimator.stereo import StereoConfig, stereo_points  # noqa: E402
-from blocks.frames import angle_between  # noqa: E402
-from renderer.render import Renderer  # noqa: E402
+from rpo.blocks.estimator.front_surface import FrontSurfaceModel  # noqa: E402
+from rpo.blocks.estimator.icp import IcpConfig  # noqa: E402
+from rpo.blocks.estimator.registration import register  # noqa: E402
+from rpo.blocks.estimator.stereo import StereoConfig, stereo_points  # noqa: E402
+from rpo.blocks.frames import angle_between  # noqa: E402
+from rpo.renderer.render import Renderer  # noqa: E402
 
 VARIANTS = {
     "point_to_point (paper), T_E 1e-4": (IcpConfig(variant="point_to_point"), 1),

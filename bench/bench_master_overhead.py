@@ -22,10 +22,10 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from blocks.dynamics.block import DynamicsBlock
-from fmus.build import FMU_DIR, build_fmu
-from systems.master.run import simulate_system
-from systems.structure import SystemStructure
+from rpo.blocks.dynamics.block import DynamicsBlock
+from rpo.fmus.build import FMU_DIR, build_fmu
+from rpo.systems.master.run import simulate_system
+from rpo.systems.structure import SystemStructure
 
 H = 0.1
 

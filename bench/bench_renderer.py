@@ -38,8 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     n = ap.parse_args(argv).n
 
     t0 = time.perf_counter()
-    from blocks.imagecodec import decode_image, encode_image
-    from renderer.render import Renderer
+    from rpo.blocks.imagecodec import decode_image, encode_image
+    from rpo.renderer.render import Renderer
     raster = Renderer(backend="raster")
     t1 = time.perf_counter()
     first = raster.render(*POSE, frame=0)

@@ -23,9 +23,9 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from blocks.estimator.front_surface import FrontSurfaceModel  # noqa: E402
-from blocks.estimator.stereo import StereoConfig, stereo_points  # noqa: E402
-from renderer.render import Renderer  # noqa: E402
+from rpo.blocks.estimator.front_surface import FrontSurfaceModel  # noqa: E402
+from rpo.blocks.estimator.stereo import StereoConfig, stereo_points  # noqa: E402
+from rpo.renderer.render import Renderer  # noqa: E402
 
 
 def sgbm_points(left, right, rig, config, roi=None):

@@ -5,7 +5,7 @@
 1. Plain blocks: DynamicsBlock + ControllerBlock at 0.1 s (Gauss-Seidel:
    dynamics, then controller), 10 000 steps. The baseline.
 2. The same loop through the FMUs (rpo_dynamics_fmu, rpo_controller_fmu) in
-   the project's master (``systems.master.run.simulate_system``), if present.
+   the project's master (``rpo.systems.master.run.simulate_system``), if present.
 
 Prints wall time, real-time factor, the cost of each block per step, the
 tracking figures (station keeping, transfers, LOS angle), the FMU/plain ratio
@@ -24,9 +24,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from blocks.controller import ControllerBlock  # noqa: E402
-from blocks.dynamics import DynamicsBlock  # noqa: E402
-from blocks.frames import dcm  # noqa: E402
+from rpo.blocks.controller import ControllerBlock  # noqa: E402
+from rpo.blocks.dynamics import DynamicsBlock  # noqa: E402
+from rpo.blocks.frames import dcm  # noqa: E402
 
 DT, T_END = 0.1, 1000.0
 R0_H = [0.3, 18.2, -0.2]  # a small initial error (0.4 m) to show the settling
@@ -62,12 +62,12 @@ def plain_loop() -> dict:
 def fmu_loop(build_dir: Path) -> dict | None:
     """The same loop through the FMUs in the project's master; None if it is absent."""
     try:
-        from systems.master.run import simulate_system
-        from systems.structure import SystemStructure
+        from rpo.systems.master.run import simulate_system
+        from rpo.systems.structure import SystemStructure
     except ImportError:
         print("systems.master.run not available: FMU loop skipped")
         return None
-    from fmus.build import FMU_DIR, build_fmu
+    from rpo.fmus.build import FMU_DIR, build_fmu
 
     b0 = time.perf_counter()
     dyn_fmu = build_fmu(FMU_DIR / "rpo_dynamics_fmu.py", build_dir)

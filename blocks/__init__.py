@@ -1,10 +1,10 @@
 """Physics and algorithms of rpo-cosim as plain Python (no FMI).
 
-Every block declares its ports once (:mod:`blocks.ports`); the FMU wrappers,
+Every block declares its ports once (:mod:`rpo.blocks.ports`); the FMU wrappers,
 the docs' variable tables and the master's connection checks derive from it.
 """
 
-from blocks.errors import ParameterError, PortError, RpoError
-from blocks.ports import Block, BlockSpec, Param, Port
+from rpo.blocks.errors import ParameterError, PortError, RpoError
+from rpo.blocks.ports import Block, BlockSpec, Param, Port
 
 __all__ = ["Block", "BlockSpec", "Param", "Port", "ParameterError", "PortError", "RpoError"]

@@ -15,7 +15,7 @@ Convention, used everywhere in rpo-cosim:
 scipy's ``Rotation`` is the reference implementation. :func:`dcm`,
 :func:`compose` and :func:`quat_rate` sit in per-step paths where constructing
 a ``Rotation`` costs ~25 us a call (10x the arithmetic), so they wrap the
-float formulas of :mod:`blocks.rotation_kernels` (scipy has no rate at all);
+float formulas of :mod:`rpo.blocks.rotation_kernels` (scipy has no rate at all);
 ``tests/blocks/test_frames.py`` checks each against scipy.
 """
 
@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from blocks import rotation_kernels as rk
+from rpo.blocks import rotation_kernels as rk
 
 IDENTITY_Q = np.array([0.0, 0.0, 0.0, 1.0])
 

@@ -15,7 +15,7 @@ import binascii
 import cv2
 import numpy as np
 
-from blocks.errors import PortError
+from rpo.blocks.errors import PortError
 
 _PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 PNG_LEVEL = 1

@@ -21,7 +21,7 @@ from typing import Any, ClassVar, Mapping
 
 import numpy as np
 
-from blocks.errors import ParameterError, PortError
+from rpo.blocks.errors import ParameterError, PortError
 
 KINDS = ("real", "integer", "boolean", "string")
 

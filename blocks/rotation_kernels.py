@@ -1,11 +1,11 @@
 """Scalar quaternion kernels on plain floats: the one copy of each formula.
 
-Same convention as :mod:`blocks.frames` (scalar-last ``[x, y, z, w]``,
+Same convention as :mod:`rpo.blocks.frames` (scalar-last ``[x, y, z, w]``,
 ``v_A = D_AB v_B``, scipy's ``Rotation`` as the reference) and tested
 against scipy element by element (``tests/blocks/test_rotation_kernels.py``).
 They exist because a scipy ``Rotation`` call costs 10-50 µs on the target
 machines (``compose`` 35 µs, ``quat`` 48 µs) while the dynamics integrator has
-~100 µs for a whole 0.1 s step. :mod:`blocks.frames` wraps them for ndarray
+~100 µs for a whole 0.1 s step. :mod:`rpo.blocks.frames` wraps them for ndarray
 callers; the integrator's hot loop calls them directly on tuples.
 """
 
@@ -20,7 +20,7 @@ Vec = tuple[float, float, float]
 def quat_rate(q: Quat, w: Vec) -> Quat:
     """``dq_AB/dt`` for {A} turning at ``w`` (omega of {A} rel. {B}, in {A}) [1/s].
 
-    The same formula as :func:`blocks.frames.quat_rate`, on floats.
+    The same formula as :func:`rpo.blocks.frames.quat_rate`, on floats.
     """
     x, y, z, s = q
     wx, wy, wz = w
@@ -98,7 +98,7 @@ def quat_from_rows(D: tuple[float, ...]) -> Quat:
 
 
 def canonical(q: Quat) -> Quat:
-    """Normalised quaternion with ``w >= 0`` (as :func:`blocks.frames.canonical`)."""
+    """Normalised quaternion with ``w >= 0`` (as :func:`rpo.blocks.frames.canonical`)."""
     x, y, z, w = q
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if w < 0.0:

@@ -30,8 +30,8 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from blocks.errors import PortError, RpoError
-from blocks.ports import Block, Port, coerce
+from rpo.blocks.errors import PortError, RpoError
+from rpo.blocks.ports import Block, Port, coerce
 
 _VARIABLE = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}
 

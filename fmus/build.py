@@ -1,26 +1,31 @@
 """Write self-contained ``.fmu`` files for every rpo FMU.
 
-Each FMU bundles the packages ``blocks``, ``renderer`` and ``fmus`` of this
-very build in ``resources/`` (pythonfmu copies project folders there), plus a
-``requirements.txt`` for ``pythonfmu deploy``. FMU scripts and classes have
-unique names (``rpo_<block>_fmu.py``), because every pythonfmu FMU in one
-process shares one interpreter and ``sys.path``: the bundled packages are
-identical across FMUs of one build, so whichever copy is imported first serves
-all of them.
+Each FMU bundles the package ``rpo`` (``rpo.blocks``, ``rpo.renderer`` and
+``rpo.fmus`` of this very build) in ``resources/rpo/`` (pythonfmu copies
+project folders there), plus a ``requirements.txt`` for ``pythonfmu deploy``.
+FMU scripts and classes have unique names (``rpo_<block>_fmu.py``), because
+every pythonfmu FMU in one process shares one interpreter and ``sys.path``:
+everything bundled sits under the one name ``rpo``, so another vendor's FMU
+cannot shadow it, and the bundles are identical across FMUs of one build, so
+whichever copy is imported first serves all of them.
 """
 
 from __future__ import annotations
 
 import shutil
 import tempfile
+from importlib import import_module
 from pathlib import Path
 
 from pythonfmu.builder import FmuBuilder
 
+import rpo
+
 REPO = Path(__file__).resolve().parent.parent
 FMU_DIR = Path(__file__).resolve().parent
 DEFAULT_OUT = REPO / "build" / "fmus"
-BUNDLED_PACKAGES = ("blocks", "renderer", "fmus")
+# rpo subpackages an FMU needs at run time (rpo.systems is the master's side)
+BUNDLED_SUBPACKAGES = ("blocks", "renderer", "fmus")
 REQUIREMENTS = ("numpy", "scipy", "opencv-python-headless", "trimesh", "filterpy", "embreex", "numba")
 
 
@@ -36,14 +41,19 @@ def build_fmu(script: Path, out_dir: Path = DEFAULT_OUT) -> Path:
     with tempfile.TemporaryDirectory() as tmp:
         req = Path(tmp) / "requirements.txt"
         req.write_text("\n".join(REQUIREMENTS) + "\n")
-        project = [req]
-        for pkg in BUNDLED_PACKAGES:
-            if (REPO / pkg).is_dir():
-                # stage a clean copy: no __pycache__ or editor files in the FMU
-                dest = Path(tmp) / pkg
-                shutil.copytree(REPO / pkg, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "build"))
-                project.append(dest)
-        return Path(FmuBuilder.build_FMU(script, dest=out_dir, project_files=project))
+        return Path(FmuBuilder.build_FMU(script, dest=out_dir, project_files=[req, _stage_rpo(Path(tmp))]))
+
+
+def _stage_rpo(tmp: Path) -> Path:
+    """A clean copy of the ``rpo`` package (no caches, no master) under ``tmp/rpo``."""
+    root = tmp / "rpo"
+    root.mkdir()
+    shutil.copy2(Path(rpo.__file__), root / "__init__.py")
+    for sub in BUNDLED_SUBPACKAGES:
+        # the installed package: a checkout (editable) and site-packages alike
+        src = Path(import_module(f"rpo.{sub}").__file__).parent
+        shutil.copytree(src, root / sub, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "build"))
+    return root
 
 
 def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None) -> list[Path]:

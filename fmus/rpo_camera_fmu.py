@@ -1,7 +1,7 @@
 """Stereo camera FMU (5 s step): pose and sun in, base64 PNG images out."""
 
-from fmus._expose import BlockFmu
-from renderer.block import CameraBlock
+from rpo.fmus._expose import BlockFmu
+from rpo.renderer.block import CameraBlock
 
 
 class RpoCamera(BlockFmu):

@@ -1,7 +1,7 @@
 """FMU of the sliding-mode controller (blocks.controller, Terui eqs. 6-16)."""
 
-from blocks.controller import ControllerBlock
-from fmus._expose import BlockFmu
+from rpo.blocks.controller import ControllerBlock
+from rpo.fmus._expose import BlockFmu
 
 
 class RpoController(BlockFmu):

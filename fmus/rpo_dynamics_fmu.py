@@ -1,7 +1,7 @@
 """FMU of the orbital and attitude dynamics (blocks.dynamics, paper section 3, Fig. 9)."""
 
-from blocks.dynamics import DynamicsBlock
-from fmus._expose import BlockFmu
+from rpo.blocks.dynamics import DynamicsBlock
+from rpo.fmus._expose import BlockFmu
 
 
 class RpoDynamics(BlockFmu):

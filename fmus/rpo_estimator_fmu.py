@@ -1,7 +1,7 @@
 """FMU of the vision estimator (blocks.estimator, Terui Fig. 4, eqs. 4-5)."""
 
-from blocks.estimator.block import VisionEstimatorBlock
-from fmus._expose import BlockFmu
+from rpo.blocks.estimator.block import VisionEstimatorBlock
+from rpo.fmus._expose import BlockFmu
 
 
 class RpoEstimator(BlockFmu):

@@ -4,7 +4,7 @@ numba's trap (MEASUREMENTS.md): the first stereo pair costs ~9 s of JIT
 compilation with a cold cache, ~0.3 s with a warm one. numba keys its cache on
 the source file's path and time stamp, and an FMU's sources live in a fresh
 temporary folder on every run, so a plain ``cache=True`` is always cold there.
-Hence: :mod:`renderer.kernels` is copied (once per content hash) to
+Hence: :mod:`rpo.renderer.kernels` is copied (once per content hash) to
 ``$RPO_CACHE_DIR`` (default ``~/.cache/rpo-cosim``) ``/kernels/`` and imported
 from that stable path, with ``NUMBA_CACHE_DIR`` pointing at
 ``$RPO_CACHE_DIR/numba`` unless the user set it. ``OMP_WAIT_POLICY=PASSIVE``

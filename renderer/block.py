@@ -7,7 +7,7 @@ reports it as **captured at t** (``t_capture = t``), available from
 ``t + dt`` on. In the systems its step is 5 s, so it renders once per 5 s.
 
 Images leave as ``String`` values: base64 PNG, 8-bit grey, lossless
-(:mod:`blocks.imagecodec`, ``cv2.imencode`` PNG level 1; about 2 ms per image
+(:mod:`rpo.blocks.imagecodec`, ``cv2.imencode`` PNG level 1; about 2 ms per image
 to encode, see ``docs/renderer.md``). A target outside the field of view or
 behind the cameras gives valid black images with ``target_in_fov`` False.
 """
@@ -16,12 +16,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from blocks.imagecodec import encode_image
-from blocks.ports import Block, BlockSpec, Param, Port
-from renderer.camera import StereoRig
-from renderer.lighting import Sensor
-from renderer.render import Renderer, StereoFrame
-from renderer.target import target_from_spec
+from rpo.blocks.imagecodec import encode_image
+from rpo.blocks.ports import Block, BlockSpec, Param, Port
+from rpo.renderer.camera import StereoRig
+from rpo.renderer.lighting import Sensor
+from rpo.renderer.render import Renderer, StereoFrame
+from rpo.renderer.target import target_from_spec
 
 SPEC = BlockSpec(
     name="camera",
@@ -60,8 +60,8 @@ class CameraBlock(Block):
     ----------
     params : mapping, optional
         Values for :data:`SPEC` parameters; a missing or unreadable mesh file
-        raises :class:`renderer.target.MeshFileError`, bad numbers
-        :class:`blocks.errors.ParameterError`.
+        raises :class:`rpo.renderer.target.MeshFileError`, bad numbers
+        :class:`rpo.blocks.errors.ParameterError`.
     """
 
     spec = SPEC

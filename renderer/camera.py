@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from blocks.errors import ParameterError
+from rpo.blocks.errors import ParameterError
 
 #: Camera mounting in the chaser body: ``v_K = D_KC @ v_C`` (docs/conventions.md).
 D_KC = np.array([[-1.0, 0.0, 0.0],

@@ -17,7 +17,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from blocks.errors import RpoError
+from rpo.blocks.errors import RpoError
 
 
 def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -54,10 +54,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Render and write the files; returns the exit code (prints the paths)."""
-    from renderer.camera import StereoRig
-    from renderer.lighting import Sensor
-    from renderer.render import Renderer
-    from renderer.target import target_from_spec
+    from rpo.renderer.camera import StereoRig
+    from rpo.renderer.lighting import Sensor
+    from rpo.renderer.render import Renderer
+    from rpo.renderer.target import target_from_spec
 
     if args.results is not None:
         args.r_CT_C, args.q_TC, args.sun_C = pose_from_results(args.results, args.time)
@@ -98,7 +98,7 @@ def pose_from_results(path: Path, t: float | None) -> tuple[list, list, list]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry point: ``python -m renderer.cli_render ...``."""
+    """Stand-alone entry point: ``python -m rpo.renderer.cli_render ...``."""
     args = _configure(argparse.ArgumentParser(prog="rpo render", description=__doc__.split("\n\n")[0])).parse_args(argv)
     try:
         return run(args)

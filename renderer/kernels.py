@@ -1,7 +1,7 @@
 """numba kernels of the renderer: rasteriser, shadow lookup, shading, noise.
 
 Self-contained on purpose (imports only ``math``, ``numpy`` and ``numba``):
-:mod:`renderer._jit` copies this file to a stable path in the user cache and
+:mod:`rpo.renderer._jit` copies this file to a stable path in the user cache and
 imports it from there, so numba's on-disk cache survives FMU extraction to a
 fresh temporary folder on every run (numba keys its cache on the source path).
 
@@ -265,7 +265,7 @@ def shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, sun_T, a
     Diffuse (albedo mottled by fBm of the {T} point) under sun and a uniform
     weak Earth-albedo term, plus a Phong lobe on a wrinkled normal (gradient
     of fBm), both in {T}; ``lit`` gates the sun terms (self-shadowing).
-    ``table`` rows are :data:`renderer.materials.TABLE`. ``out`` (H, W)
+    ``table`` rows are :data:`rpo.renderer.materials.TABLE`. ``out`` (H, W)
     float32, 0 on the background.
     """
     H, W = depth.shape

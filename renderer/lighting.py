@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from blocks.errors import ParameterError, PortError
-from blocks.frames import dcm
+from rpo.blocks.errors import ParameterError, PortError
+from rpo.blocks.frames import dcm
 
 
 @dataclass(frozen=True)

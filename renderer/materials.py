@@ -4,10 +4,10 @@ Materials follow the paper's §2.1 list of MLI kinds: second-surface
 aluminised Kapton (gold, specular and wrinkled), beta cloth (white, matte),
 plus solar cells and matte structure. Radiance is relative: a white
 Lambertian face lit head-on by the sun has radiance 1 (see
-:mod:`renderer.lighting`).
+:mod:`rpo.renderer.lighting`).
 
 The wrinkles and the albedo mottling are procedural functions of the surface
-point in {T} (:mod:`renderer.shading`), so the texture is fixed to the target,
+point in {T} (:mod:`rpo.renderer.shading`), so the texture is fixed to the target,
 moves with it, and is the same seen from both cameras: that is what lets SAD
 stereo match it (MEASUREMENTS.md: 24 % valid untextured, ~79 % textured).
 """

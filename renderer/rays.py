@@ -2,7 +2,7 @@
 
 Primary rays only inside the target's projected bounding box, shadow rays
 toward the sun from every hit. Produces the same G-buffer as
-:class:`renderer.raster.RasterBackend`; kept for the comparison in
+:class:`rpo.renderer.raster.RasterBackend`; kept for the comparison in
 ``docs/renderer.md`` and as an independent reference in the tests.
 """
 
@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 from embreex import mesh_construction, rtcore_scene
 
-from renderer.camera import StereoRig
-from renderer.lighting import Lighting
-from renderer.target import TargetModel
+from rpo.renderer.camera import StereoRig
+from rpo.renderer.lighting import Lighting
+from rpo.renderer.target import TargetModel
 
 _EPS = 1e-3  # shadow-ray origin offset along the normal [m]
 

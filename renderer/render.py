@@ -12,13 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from blocks.errors import PortError
-from blocks.frames import dcm
-from renderer._jit import kernels
-from renderer.camera import D_KC, StereoRig
-from renderer.lighting import Lighting, Sensor, sun_in_T
-from renderer.materials import TABLE
-from renderer.target import TargetModel, default_target
+from rpo.blocks.errors import PortError
+from rpo.blocks.frames import dcm
+from rpo.renderer._jit import kernels
+from rpo.renderer.camera import D_KC, StereoRig
+from rpo.renderer.lighting import Lighting, Sensor, sun_in_T
+from rpo.renderer.materials import TABLE
+from rpo.renderer.target import TargetModel, default_target
 
 BACKENDS = ("raster", "rays")
 
@@ -68,7 +68,7 @@ class Renderer:
     Parameters
     ----------
     target : TargetModel, optional
-        Default: :func:`renderer.target.default_target`.
+        Default: :func:`rpo.renderer.target.default_target`.
     rig : StereoRig
     sensor : Sensor
     lighting : Lighting
@@ -83,10 +83,10 @@ class Renderer:
         self.rig, self.sensor, self.lighting = rig, sensor, lighting
         self.k = kernels()
         if backend == "raster":
-            from renderer.raster import RasterBackend
+            from rpo.renderer.raster import RasterBackend
             self.backend = RasterBackend(self.target, rig, lighting)
         else:
-            from renderer.rays import RayBackend
+            from rpo.renderer.rays import RayBackend
             self.backend = RayBackend(self.target, rig, lighting)
         self._intr = np.array([rig.fx, rig.fy, rig.cx, rig.cy])
         self._rad = np.empty((rig.height, rig.width), np.float32)

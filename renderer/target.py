@@ -15,7 +15,7 @@ Default target (:func:`default_target`), the paper's lab model x10, in {T}
 * the default view is from ``[0, 18, 0]`` in {T} looking along -Y_T: the
   +Y_T bus face (3.0 x 2.0), the paddle to one side and the antenna above.
 
-Each face carries a material id (:mod:`renderer.materials`).
+Each face carries a material id (:mod:`rpo.renderer.materials`).
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from blocks.errors import ParameterError, RpoError
-from renderer import materials as mat
+from rpo.blocks.errors import ParameterError, RpoError
+from rpo.renderer import materials as mat
 
 
 class MeshFileError(RpoError, ValueError):
@@ -50,7 +50,7 @@ class PartSpec:
     rotvec_T : (3,) tuple of float
         Rotation vector of the part's axes relative to {T} [rad].
     material : int
-        Material id (:mod:`renderer.materials`).
+        Material id (:mod:`rpo.renderer.materials`).
     """
 
     name: str
@@ -93,7 +93,7 @@ class TargetModel:
     mesh : trimesh.Trimesh
         The surface in {T} [m] (copied).
     face_material : (n_faces,) int ndarray, optional
-        Material id per face; default all :data:`renderer.materials.MLI_GOLD`.
+        Material id per face; default all :data:`rpo.renderer.materials.MLI_GOLD`.
     name : str
         For messages and docs.
     part_faces : dict of str to int ndarray, optional

@@ -18,7 +18,7 @@ from typing import Any
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from blocks.errors import RpoError  # noqa: E402
+from rpo.blocks.errors import RpoError  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 SYSTEMS = Path(__file__).resolve().parent
@@ -72,7 +72,7 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_info)
 
     try:
-        from renderer.cli_render import add_parser as add_render
+        from rpo.renderer.cli_render import add_parser as add_render
     except ImportError:
         pass
     else:
@@ -82,7 +82,7 @@ def _parser() -> argparse.ArgumentParser:
 
 # -- build ---------------------------------------------------------------------
 def _cmd_build(args) -> int:
-    from fmus.build import DEFAULT_OUT, build_all
+    from rpo.fmus.build import DEFAULT_OUT, build_all
 
     out = args.out or DEFAULT_OUT
     for path in build_all(out, args.names or None):
@@ -92,7 +92,7 @@ def _cmd_build(args) -> int:
 
 def ensure_fmus_built(structure) -> None:
     """Build the project's FMUs a system needs when missing or older than the code."""
-    from fmus.build import DEFAULT_OUT, build_all
+    from rpo.fmus.build import DEFAULT_OUT, build_all
 
     stale = [c for c in structure.components if c.fmu.parent.resolve() == DEFAULT_OUT.resolve()
              and (not c.fmu.is_file() or c.fmu.stat().st_mtime < _source_mtime())]
@@ -108,9 +108,9 @@ def _source_mtime() -> float:
 
 # -- run -----------------------------------------------------------------------
 def _cmd_run(args) -> int:
-    from systems.master.run import simulate_system
-    from systems.reports import report_for
-    from systems.ssp import read_system
+    from rpo.systems.master.run import simulate_system
+    from rpo.systems.reports import report_for
+    from rpo.systems.ssp import read_system
 
     path = args.system or next((SYSTEMS / n for n in DEFAULT_SYSTEMS if (SYSTEMS / n).is_file()), None)
     structure = read_system(path)
@@ -139,8 +139,8 @@ def _cmd_run(args) -> int:
 
 
 def _faults(args) -> list:
-    from systems.errors import SystemStructureError
-    from systems.faults import Blackout, RandomDrops
+    from rpo.systems.errors import SystemStructureError
+    from rpo.systems.faults import Blackout, RandomDrops
 
     faults = []
     try:
@@ -157,7 +157,7 @@ def _faults(args) -> list:
 
 
 def _apply_set(structure, item: str) -> None:
-    from systems.errors import SystemStructureError
+    from rpo.systems.errors import SystemStructureError
 
     target, sep, raw = item.partition("=")
     if not sep or "." not in target:
@@ -182,7 +182,7 @@ def _parse_value(raw: str) -> Any:
 
 # -- info ----------------------------------------------------------------------
 def _cmd_info(args) -> int:
-    from systems.errors import SystemStructureError
+    from rpo.systems.errors import SystemStructureError
 
     path: Path = args.path
     if not path.is_file():
@@ -202,7 +202,7 @@ def _print_fmu(path: Path) -> None:
     try:
         md = read_model_description(str(path))
     except Exception as exc:  # noqa: BLE001 - FMPy raises bare exceptions for bad archives
-        from systems.errors import SystemStructureError
+        from rpo.systems.errors import SystemStructureError
         raise SystemStructureError(f"not a valid FMU: {exc}", path.name) from None
     print(f"{md.modelName}  (FMI {md.fmiVersion}, {md.generationTool})\n  {md.description or ''}\n")
     print(f"{'causality':<10} {'type':<8} {'name':<24} {'unit / description'}")
@@ -212,7 +212,7 @@ def _print_fmu(path: Path) -> None:
 
 
 def _print_system(path: Path) -> None:
-    from systems.ssp import read_system
+    from rpo.systems.ssp import read_system
 
     s = read_system(path)
     print(f"system {s.name}: base step {s.base_step} s, {s.start_time} .. {s.stop_time} s")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from blocks.errors import RpoError
+from rpo.blocks.errors import RpoError
 
 
 class SystemStructureError(RpoError, ValueError):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from systems.master.run import Manipulator
+from rpo.systems.master.run import Manipulator
 
 
 class RandomDrops(Manipulator):

@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from systems.errors import SystemStructureError
+from rpo.systems.errors import SystemStructureError
 
 NANO = 1_000_000_000
 

@@ -1,6 +1,6 @@
 """The shipped systems, built with the Python API and written as ``.ssd`` files.
 
-``python -m systems.library`` rewrites ``systems/*.ssd`` from these functions;
+``python -m rpo.systems.library`` rewrites ``systems/*.ssd`` from these functions;
 a test checks that the committed files are what the functions write, so the
 Python description and the files never drift apart. Each parameter that the
 paper leaves open carries a note: it becomes an XML comment beside the value
@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fmus.build import DEFAULT_OUT
-from systems.ssp import write_ssd
-from systems.structure import SystemStructure
+from rpo.fmus.build import DEFAULT_OUT
+from rpo.systems.ssp import write_ssd
+from rpo.systems.structure import SystemStructure
 
 SYSTEMS = Path(__file__).resolve().parent
 FMU = {name: DEFAULT_OUT / f"{cls}.fmu" for name, cls in

@@ -16,8 +16,8 @@ from typing import Sequence
 
 import numpy as np
 
-from systems.master.run import simulate_system
-from systems.structure import SystemStructure
+from rpo.systems.master.run import simulate_system
+from rpo.systems.structure import SystemStructure
 
 
 def one_step(fmu: Path, params: dict, dt: float, outputs: Sequence[str]) -> np.ndarray:

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from blocks.frames import angle_between, canonical
-from systems.scenario_reports import figure, reliable_count, vector, write_summary
+from rpo.blocks.frames import angle_between, canonical
+from rpo.systems.scenario_reports import figure, reliable_count, vector, write_summary
 
 CONVERGED_S = 20.0
 
@@ -46,7 +46,7 @@ def motion_report(structure, result, out_dir: Path, images: dict | None = None) 
     write_summary(out_dir, f"motion estimation of a tumbling target ({structure.name})", summary)
     _fig8(e, out_dir)
     if images:
-        from systems.fig14 import fig14
+        from rpo.systems.fig14 import fig14
 
         fig14(structure, s, images, out_dir / "fig7_icp_matches.png",
               title="Fig. 7: ICP on the image series, measured points (blue) and model points after ICP (red)")

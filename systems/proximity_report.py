@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from blocks.frames import angle_between, dcm
-from systems.master.observers import Observer
-from systems.scenario_reports import figure, reliable_count, vector, write_summary
+from rpo.blocks.frames import angle_between, dcm
+from rpo.systems.master.observers import Observer
+from rpo.systems.scenario_reports import figure, reliable_count, vector, write_summary
 
 FIG14_TIMES = (5.0, 450.0, 700.0, 750.0, 1000.0)
 SETTLE_S = 60.0  # the paper's transient; the error bounds apply after it
@@ -89,7 +89,7 @@ def proximity_report(structure, result, out_dir: Path, images: dict | None = Non
     _fig12(e, out_dir)
     _fig13(s, structure, out_dir)
     if images:
-        from systems.fig14 import fig14
+        from rpo.systems.fig14 import fig14
 
         fig14(structure, s, images, out_dir / "fig14_images.png")
     return summary
@@ -124,7 +124,7 @@ def _fig12(e, out_dir: Path) -> None:
 
 
 def _fig13(s, structure, out_dir: Path) -> None:
-    from renderer.camera import StereoRig
+    from rpo.renderer.camera import StereoRig
 
     rig = StereoRig(**_rig_params(structure))
     uv, _, depth = rig.project(vector(s, "dynamics.r_CT_C"))

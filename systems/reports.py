@@ -32,6 +32,6 @@ def register(system_name: str, observers: Callable | None = None):
 
 def report_for(system_name: str) -> Report | None:
     """The report of a system, importing the report modules on first use."""
-    import systems.scenario_reports  # noqa: F401  (registers the reports)
+    import rpo.systems.scenario_reports  # noqa: F401  (registers the reports)
 
     return REPORTS.get(system_name)

@@ -1,4 +1,4 @@
-"""Reports of the shipped systems (registered with :mod:`systems.reports`)."""
+"""Reports of the shipped systems (registered with :mod:`rpo.systems.reports`)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from systems.reports import register
+from rpo.systems.reports import register
 
 
 def vector(samples: np.ndarray, name: str, n: int = 3) -> np.ndarray:
@@ -82,7 +82,7 @@ def free_drift_report(structure, result, out_dir: Path, observers=()) -> None:
 
 
 def _grabber(structure):
-    from systems.proximity_report import ImageGrabber
+    from rpo.systems.proximity_report import ImageGrabber
 
     step = structure.step_of(structure.component("camera"))
     last = (structure.stop_time or 0.0) - step  # the last picture is taken one camera step before the end
@@ -90,7 +90,7 @@ def _grabber(structure):
 
 
 def _fig14_times(structure):
-    from systems.proximity_report import FIG14_TIMES
+    from rpo.systems.proximity_report import FIG14_TIMES
 
     if structure.name.startswith("motion_estimation"):
         stop = structure.stop_time or 100.0
@@ -100,14 +100,14 @@ def _fig14_times(structure):
 
 @register("proximity", observers=_grabber)
 def proximity_report(structure, result, out_dir: Path, observers=()) -> None:
-    from systems.proximity_report import proximity_report as write
+    from rpo.systems.proximity_report import proximity_report as write
 
     images = next((o.images for o in observers if hasattr(o, "images")), None)
     write(structure, result, out_dir, images)
 
 
 def motion_estimation_report(structure, result, out_dir: Path, observers=()) -> None:
-    from systems.motion_report import motion_report
+    from rpo.systems.motion_report import motion_report
 
     images = next((o.images for o in observers if hasattr(o, "images")), None)
     motion_report(structure, result, out_dir, images)

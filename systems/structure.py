@@ -1,7 +1,7 @@
 """A co-simulation system as pure data: components, connections, parameters.
 
-``SystemStructure`` is what an ``.ssd`` file holds (``systems.ssp``) and what
-the master runs (``systems.master.run``). It is validated as a whole
+``SystemStructure`` is what an ``.ssd`` file holds (``rpo.systems.ssp``) and what
+the master runs (``rpo.systems.master.run``). It is validated as a whole
 (:meth:`SystemStructure.validate`) against the FMUs' model descriptions: every
 problem found is listed in one :class:`~systems.errors.SystemStructureError`.
 """
@@ -15,7 +15,7 @@ from typing import Any
 
 from fmpy import read_model_description
 
-from systems.errors import SystemStructureError
+from rpo.systems.errors import SystemStructureError
 
 _STEP_RTOL = 1e-9  # a step is a multiple of the base step if k*h0 matches to this relative error
 

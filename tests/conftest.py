@@ -23,7 +23,7 @@ def fmu_dir(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def ramp_fmu(fmu_dir) -> Path:
     """The master's test FMU (tests/fixtures/rpo_testramp_fmu.py), built once."""
-    from fmus.build import build_fmu
+    from rpo.fmus.build import build_fmu
 
     return build_fmu(FIXTURES / "rpo_testramp_fmu.py", fmu_dir)
 
@@ -35,9 +35,9 @@ def init_error():
     Runs the FMU alone for one step in the project's master (which always
     terminates and frees it) and returns the FmuStepError text, or "" if it ran.
     """
-    from systems.errors import FmuStepError
-    from systems.master.run import simulate_system
-    from systems.structure import SystemStructure
+    from rpo.systems.errors import FmuStepError
+    from rpo.systems.master.run import simulate_system
+    from rpo.systems.structure import SystemStructure
 
     def run(fmu, **params) -> str:
         s = SystemStructure("init_error", base_step=0.1)

@@ -1,8 +1,8 @@
 """Sliding-mode guidance and control of the chaser (Terui §3.1-3.2, eqs. 6-16)."""
 
-from blocks.controller.allocation import ThrusterAllocator
-from blocks.controller.block import ControllerBlock
-from blocks.controller.guidance import WaypointTable, smoothstep5
-from blocks.controller.spec import R_LOS_C, SPEC
+from rpo.blocks.controller.allocation import ThrusterAllocator
+from rpo.blocks.controller.block import ControllerBlock
+from rpo.blocks.controller.guidance import WaypointTable, smoothstep5
+from rpo.blocks.controller.spec import R_LOS_C, SPEC
 
 __all__ = ["ControllerBlock", "SPEC", "R_LOS_C", "ThrusterAllocator", "WaypointTable", "smoothstep5"]

@@ -29,12 +29,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from blocks.controller import sliding_mode as sm
-from blocks.controller.allocation import ThrusterAllocator
-from blocks.controller.guidance import WaypointTable
-from blocks.controller.spec import ATT_LAW_LOS_RATE, POS_LAW_ACC_FF, POS_LAW_PAPER, R_LOS_C, SPEC
-from blocks.frames import dcm
-from blocks.ports import Block, coerce
+from rpo.blocks.controller import sliding_mode as sm
+from rpo.blocks.controller.allocation import ThrusterAllocator
+from rpo.blocks.controller.guidance import WaypointTable
+from rpo.blocks.controller.spec import ATT_LAW_LOS_RATE, POS_LAW_ACC_FF, POS_LAW_PAPER, R_LOS_C, SPEC
+from rpo.blocks.frames import dcm
+from rpo.blocks.ports import Block, coerce
 
 _ESTIMATES = ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T")
 
@@ -45,7 +45,7 @@ class ControllerBlock(Block):
     Parameters
     ----------
     params : mapping, optional
-        Values for the parameters of :data:`blocks.controller.spec.SPEC`.
+        Values for the parameters of :data:`rpo.blocks.controller.spec.SPEC`.
 
     Raises
     ------

@@ -16,7 +16,7 @@ double pole at ``-p`` (critical damping, no overshoot into the target):
 ``alpha_a max(I)`` are at most 85 % of the thruster force and wheel torque,
 the rest is left for the feedforward and the other axes.
 
-Run ``python -m blocks.controller.design`` for the worked example: it prints
+Run ``python -m rpo.blocks.controller.design`` for the worked example: it prints
 the gains, poles, margins and settling times and writes
 ``docs/img/control_design_step.png``. See docs/control-design.md.
 """
@@ -222,7 +222,7 @@ def main(out_png: Path | None = None) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from blocks.controller.design_sim import simulate_offset
+    from rpo.blocks.controller.design_sim import simulate_offset
 
     n = mean_motion()
     params = worked_example()

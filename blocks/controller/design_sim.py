@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from blocks.controller.block import ControllerBlock
-from blocks.controller.design import mean_motion, settling_time
-from blocks.dynamics import DynamicsBlock
-from blocks.frames import angle_between, dcm
+from rpo.blocks.controller.block import ControllerBlock
+from rpo.blocks.controller.design import mean_motion, settling_time
+from rpo.blocks.dynamics import DynamicsBlock
+from rpo.blocks.frames import angle_between, dcm
 
 STATION = np.array([0.0, 18.0, 0.0])
 

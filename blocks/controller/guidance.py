@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from blocks.errors import ParameterError
+from rpo.blocks.errors import ParameterError
 
 
 def smoothstep5(tau: float) -> tuple[float, float, float]:

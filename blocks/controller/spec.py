@@ -1,7 +1,7 @@
 """Declaration of the sliding-mode controller block (Terui §3.1-3.2).
 
 Every default below is one of the scenario's numbers; each carries its reason.
-The gains are the worked example of ``blocks.controller.design``
+The gains are the worked example of ``rpo.blocks.controller.design``
 (:func:`~blocks.controller.design.design_position_gains` /
 :func:`~blocks.controller.design.design_attitude_gains`), rounded; a test checks
 that the defaults and the design agree.
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from blocks.ports import BlockSpec, Param, Port
+from rpo.blocks.ports import BlockSpec, Param, Port
 
 #: Maximum number of guidance waypoints the parameter arrays hold.
 N_WAYPOINTS = 8

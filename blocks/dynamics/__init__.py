@@ -1,6 +1,6 @@
 """Orbital and attitude dynamics of target and chaser (paper §3, Fig. 9)."""
 
-from blocks.dynamics.block import DynamicsBlock
-from blocks.dynamics.spec import SPEC
+from rpo.blocks.dynamics.block import DynamicsBlock
+from rpo.blocks.dynamics.spec import SPEC
 
 __all__ = ["DynamicsBlock", "SPEC"]

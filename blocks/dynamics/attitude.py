@@ -1,6 +1,6 @@
 """Rigid-body attitude dynamics: Euler's equations with internal momentum.
 
-Scalar (float) code for the same reason as :mod:`blocks.dynamics.orbit`:
+Scalar (float) code for the same reason as :mod:`rpo.blocks.dynamics.orbit`:
 it runs four times per 0.1 s step.
 """
 

@@ -12,16 +12,16 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from blocks import frames
-from blocks.dynamics.actuators import saturate_force, wheel_torque
-from blocks.dynamics.attitude import inertia_problems, inertia_tuples
-from blocks.dynamics.orbit import R_E, elements_to_inertial, hill_frame, hill_to_inertial, j2_acceleration
-from blocks.dynamics.propagator import ZERO3, Model, rk4_step
-from blocks.rotation_kernels import canonical, compose_inv, dcm_rows, mat_vec, quat_from_rows
-from blocks.dynamics.sensors import Gyro
-from blocks.dynamics.spec import SPEC
-from blocks.errors import ParameterError, PortError
-from blocks.ports import Block
+from rpo.blocks import frames
+from rpo.blocks.dynamics.actuators import saturate_force, wheel_torque
+from rpo.blocks.dynamics.attitude import inertia_problems, inertia_tuples
+from rpo.blocks.dynamics.orbit import R_E, elements_to_inertial, hill_frame, hill_to_inertial, j2_acceleration
+from rpo.blocks.dynamics.propagator import ZERO3, Model, rk4_step
+from rpo.blocks.rotation_kernels import canonical, compose_inv, dcm_rows, mat_vec, quat_from_rows
+from rpo.blocks.dynamics.sensors import Gyro
+from rpo.blocks.dynamics.spec import SPEC
+from rpo.blocks.errors import ParameterError, PortError
+from rpo.blocks.ports import Block
 
 
 class DynamicsBlock(Block):
@@ -30,7 +30,7 @@ class DynamicsBlock(Block):
     Parameters
     ----------
     params : mapping, optional
-        Values for the parameters of :data:`blocks.dynamics.spec.SPEC`
+        Values for the parameters of :data:`rpo.blocks.dynamics.spec.SPEC`
         (defaults otherwise).
 
     Raises

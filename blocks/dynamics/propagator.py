@@ -31,9 +31,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from blocks.dynamics.attitude import euler_rates
-from blocks.dynamics.orbit import gravity_pair
-from blocks.rotation_kernels import dcm_rows, mat_t_vec, quat_rate
+from rpo.blocks.dynamics.attitude import euler_rates
+from rpo.blocks.dynamics.orbit import gravity_pair
+from rpo.blocks.rotation_kernels import dcm_rows, mat_t_vec, quat_rate
 
 State = tuple[float, ...]
 Vec = tuple[float, float, float]

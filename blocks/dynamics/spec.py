@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from blocks.ports import BlockSpec, Param, Port
+from rpo.blocks.ports import BlockSpec, Param, Port
 
 _Q0 = [0.0, 0.0, 0.0, 1.0]
 _Z3 = [0.0, 0.0, 0.0]

@@ -11,10 +11,10 @@ The EKF and the estimator block live in their own modules (``ekf``, ``block``)
 and are imported from there, not here, to keep this import light.
 """
 
-from blocks.estimator.front_surface import FrontSurface, FrontSurfaceModel, front_surface
-from blocks.estimator.icp import IcpConfig, IcpResult, icp
-from blocks.estimator.registration import register
-from blocks.estimator.stereo import StereoConfig, StereoResult, stereo_points
+from rpo.blocks.estimator.front_surface import FrontSurface, FrontSurfaceModel, front_surface
+from rpo.blocks.estimator.icp import IcpConfig, IcpResult, icp
+from rpo.blocks.estimator.registration import register
+from rpo.blocks.estimator.stereo import StereoConfig, StereoResult, stereo_points
 
 __all__ = [
     "FrontSurface", "FrontSurfaceModel", "front_surface",

@@ -8,10 +8,10 @@ Each step (the control rate, ~0.1-1 s):
 2. a new image pair (``frame_count`` changed) captured at ``t_capture`` is
    measured at once: the filters' prediction at ``t_capture`` gives the
    front-surface model, the region to match and ICP's pre-alignment
-   (:mod:`blocks.estimator.measurement`);
+   (:mod:`rpo.blocks.estimator.measurement`);
 3. the measurement is released ``latency_s`` after ``t_capture``: released
    measurements whose release time is at most ``t + dt`` are gated and fused
-   at ``t_capture`` (:mod:`blocks.estimator.fusion`), and only then do the
+   at ``t_capture`` (:mod:`rpo.blocks.estimator.fusion`), and only then do the
    outputs at ``t + dt`` see them (with ``latency_s = 0`` the image taken at
    ``t`` is in the outputs at ``t + dt``);
 4. both filters predict over ``[t, t + dt]`` with the held inputs.
@@ -28,18 +28,18 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from blocks.errors import ParameterError, PortError
-from blocks.estimator.fusion import Fusion, FusionConfig
-from blocks.estimator.icp import IcpConfig
-from blocks.estimator.measurement import ImageMeasurement, MeasurementPipeline
-from blocks.estimator.models import mean_motion
-from blocks.estimator.reliability import ReliabilityConfig
-from blocks.estimator.spec import SPEC
-from blocks.estimator.stereo import StereoConfig
-from blocks.frames import canonical
-from blocks.ports import Block, coerce
-from renderer.camera import StereoRig
-from renderer.target import target_from_spec
+from rpo.blocks.errors import ParameterError, PortError
+from rpo.blocks.estimator.fusion import Fusion, FusionConfig
+from rpo.blocks.estimator.icp import IcpConfig
+from rpo.blocks.estimator.measurement import ImageMeasurement, MeasurementPipeline
+from rpo.blocks.estimator.models import mean_motion
+from rpo.blocks.estimator.reliability import ReliabilityConfig
+from rpo.blocks.estimator.spec import SPEC
+from rpo.blocks.estimator.stereo import StereoConfig
+from rpo.blocks.frames import canonical
+from rpo.blocks.ports import Block, coerce
+from rpo.renderer.camera import StereoRig
+from rpo.renderer.target import target_from_spec
 
 
 def _configs(p: Mapping[str, Any]) -> tuple[StereoRig, StereoConfig, IcpConfig, ReliabilityConfig]:
@@ -59,9 +59,9 @@ class VisionEstimatorBlock(Block):
     Parameters
     ----------
     params : mapping, optional
-        Values for :data:`blocks.estimator.spec.SPEC` parameters; bad values
+        Values for :data:`rpo.blocks.estimator.spec.SPEC` parameters; bad values
         raise :class:`~blocks.errors.ParameterError` listing every problem, a
-        missing mesh file :class:`renderer.target.MeshFileError`.
+        missing mesh file :class:`rpo.renderer.target.MeshFileError`.
     """
 
     accepts_bad_inputs = True  # NaN or unreadable inputs: flagged and coasted, never an FMI error

@@ -1,7 +1,7 @@
 """The estimator's position and attitude Kalman filters (Terui, eqs. 4-5).
 
 Position (eq. 4): state ``X_p = [r_TC_H, v_TC_H]`` with the CW model of
-:mod:`blocks.estimator.models`; measurement ``r_CT_C = -D_CH r_TC_H`` from
+:mod:`rpo.blocks.estimator.models`; measurement ``r_CT_C = -D_CH r_TC_H`` from
 ICP, ``D_CH = D_CI D_HI^T`` from the chaser's own attitude and the Hill frame.
 The measurement is linear in the state, so filterpy's :class:`KalmanFilter`
 is the exact filter (an EKF would linearise a linear model).
@@ -32,10 +32,10 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 from scipy.spatial.transform import Rotation
 
-from blocks.estimator.models import (
+from rpo.blocks.estimator.models import (
     attitude_error_matrix, cw_discrete, omega_HI_H, propagate_attitude, van_loan,
 )
-from blocks.frames import canonical, compose, inverse, skew
+from rpo.blocks.frames import canonical, compose, inverse, skew
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
-from blocks.frames import dcm
+from rpo.blocks.frames import dcm
 
 __all__ = ["FrontSurface", "FrontSurfaceModel", "front_surface"]
 
@@ -71,7 +71,7 @@ class FrontSurfaceModel:
     Parameters
     ----------
     model : TargetModel or trimesh.Trimesh
-        The target in {T} [m] (``renderer.target.TargetModel``: its
+        The target in {T} [m] (``rpo.renderer.target.TargetModel``: its
         ``sample_points`` is used, so the samples are the renderer's model).
     n_samples : int
         Number of area-uniform surface samples drawn once.
@@ -149,7 +149,7 @@ class FrontSurfaceModel:
         r_CT_C : (3,) ndarray
             Chaser -> target position in {C} [m].
         rig : StereoRig
-            Camera geometry (``renderer.camera.StereoRig``).
+            Camera geometry (``rpo.renderer.camera.StereoRig``).
         n_points : int
             Number of visible points wanted (fewer if fewer are visible).
         seed : int

@@ -28,10 +28,10 @@ import numpy as np
 from scipy.linalg import block_diag
 from scipy.spatial.transform import Rotation
 
-from blocks.estimator.ekf import AttitudeFilter, PositionFilter
-from blocks.estimator.measurement import ImageMeasurement
-from blocks.estimator.reliability import Classification, ReliabilityConfig, classify_gate
-from blocks.frames import canonical, dcm
+from rpo.blocks.estimator.ekf import AttitudeFilter, PositionFilter
+from rpo.blocks.estimator.measurement import ImageMeasurement
+from rpo.blocks.estimator.reliability import Classification, ReliabilityConfig, classify_gate
+from rpo.blocks.frames import canonical, dcm
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ most T_E or after T_m iterations.
 Two solvers:
 
 * ``"point_to_point"``: Besl & McKay with Horn's closed form
-  (:mod:`blocks.estimator.horn`), the paper's method. It solves for the
+  (:mod:`rpo.blocks.estimator.horn`), the paper's method. It solves for the
   absolute pose from the pairs, so nothing accumulates; it creeps along large
   flat faces (30-40 iterations).
 * ``"point_to_plane"``: Chen & Medioni, linearised least squares on the
@@ -30,9 +30,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from blocks.errors import ParameterError
-from blocks.estimator.horn import horn_absolute_orientation
-from blocks.frames import canonical, dcm, quat
+from rpo.blocks.errors import ParameterError
+from rpo.blocks.estimator.horn import horn_absolute_orientation
+from rpo.blocks.frames import canonical, dcm, quat
 
 __all__ = ["IcpConfig", "IcpResult", "icp"]
 

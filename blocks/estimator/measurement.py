@@ -15,13 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from blocks.errors import PortError
-from blocks.estimator.front_surface import FrontSurfaceModel
-from blocks.estimator.icp import IcpConfig
-from blocks.estimator.registration import register
-from blocks.estimator.reliability import ReliabilityConfig, classify_icp
-from blocks.estimator.stereo import StereoConfig, stereo_points
-from blocks.imagecodec import decode_image
+from rpo.blocks.errors import PortError
+from rpo.blocks.estimator.front_surface import FrontSurfaceModel
+from rpo.blocks.estimator.icp import IcpConfig
+from rpo.blocks.estimator.registration import register
+from rpo.blocks.estimator.reliability import ReliabilityConfig, classify_icp
+from rpo.blocks.estimator.stereo import StereoConfig, stereo_points
+from rpo.blocks.imagecodec import decode_image
 
 
 @dataclass(frozen=True)
@@ -33,7 +33,7 @@ class ImageMeasurement:
     t_capture : float
         Capture time of the pair [s].
     ok : bool
-        Checks 1-4 of :mod:`blocks.estimator.reliability` passed.
+        Checks 1-4 of :mod:`rpo.blocks.estimator.reliability` passed.
     reason : str
         ``"ok"`` or the first failed check.
     r_CT_C : (3,) ndarray

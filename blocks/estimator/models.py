@@ -4,7 +4,7 @@
   chaser relative to the target in {H} (X radial outward, Y along-track,
   Z orbit normal), driven by the chaser's known thrust.
 * Target attitude: Euler's equations of a torque-free rigid body with inertia
-  ``I_T`` and the quaternion kinematics of ``blocks.frames``, plus the
+  ``I_T`` and the quaternion kinematics of ``rpo.blocks.frames``, plus the
   linearised error dynamics of the multiplicative error state.
 
 Discretisation is exact for the linear parts (matrix exponential, Van Loan's
@@ -17,7 +17,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from blocks.frames import quat_rate, skew
+from rpo.blocks.frames import quat_rate, skew
 
 MU_EARTH = 3.986004418e14  # m^3/s^2, EGM96/WGS-84 value
 R_EARTH = 6378137.0  # m, WGS-84 equatorial radius

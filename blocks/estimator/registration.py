@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from blocks.estimator.front_surface import FrontSurface, FrontSurfaceModel
-from blocks.estimator.icp import IcpConfig, IcpResult, icp
+from rpo.blocks.estimator.front_surface import FrontSurface, FrontSurfaceModel
+from rpo.blocks.estimator.icp import IcpConfig, IcpResult, icp
 
 __all__ = ["register"]
 

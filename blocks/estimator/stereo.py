@@ -11,7 +11,7 @@ search; this module adds what the paper puts around it:
 * left-right consistency check (right-reference disparity by the flip trick:
   BM on the horizontally flipped, swapped pair);
 * median filtering of the disparity map;
-* sub-pixel refinement (:mod:`blocks.estimator.subpixel`: exact window-SSD
+* sub-pixel refinement (:mod:`rpo.blocks.estimator.subpixel`: exact window-SSD
   minimum within +-1 px; BM's parabola locks thin-line texture to whole px);
 * "curvature masking": StereoBM's texture threshold and uniqueness ratio
   (OpenCV does not expose the SAD curve; uniqueness is its discrete stand-in
@@ -34,9 +34,9 @@ from typing import Any
 import cv2
 import numpy as np
 
-from blocks.errors import ParameterError, PortError
-from blocks.estimator.stereo_roi import crop_slices
-from blocks.estimator.subpixel import refine_disparity
+from rpo.blocks.errors import ParameterError, PortError
+from rpo.blocks.estimator.stereo_roi import crop_slices
+from rpo.blocks.estimator.subpixel import refine_disparity
 
 __all__ = ["StereoConfig", "StereoResult", "stereo_points", "disparity_map", "reproject"]
 
@@ -327,7 +327,7 @@ def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoC
     left, right : (H, W) uint8 ndarray
         Rectified 8-bit grey images of the left (reference) and right camera.
     rig : StereoRig
-        Rig geometry (``renderer.camera.StereoRig``): width, height, fx, fy,
+        Rig geometry (``rpo.renderer.camera.StereoRig``): width, height, fx, fy,
         cx, cy [px], baseline [m], D_KC (3, 3).
     config : StereoConfig
         Matching, filtering and thinning parameters.

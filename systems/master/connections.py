@@ -13,8 +13,8 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from typing import Any
 
-from systems.master.slaves import Slave
-from systems.structure import Connection
+from rpo.systems.master.slaves import Slave
+from rpo.systems.structure import Connection
 
 TYPES = ("Real", "Integer", "Boolean", "String")
 

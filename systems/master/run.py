@@ -1,6 +1,6 @@
 """Run a system: the fixed-step multi-rate master loop.
 
-Semantics (see :mod:`systems.master.scheduler` for the ordering rules):
+Semantics (see :mod:`rpo.systems.master.scheduler` for the ordering rules):
 
 1. Every FMU is instantiated, its parameters and input start values set,
    ``setupExperiment(t0)`` called.
@@ -30,12 +30,12 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from systems.errors import SystemStructureError
-from systems.master.connections import TYPES, Transfers
-from systems.master.observers import CsvWriter, MemoryRecorder, Observer, ProgressBar
-from systems.master.scheduler import gauss_seidel_order, tick_count
-from systems.master.slaves import Slave, open_slaves
-from systems.structure import SystemStructure, vector_elements
+from rpo.systems.errors import SystemStructureError
+from rpo.systems.master.connections import TYPES, Transfers
+from rpo.systems.master.observers import CsvWriter, MemoryRecorder, Observer, ProgressBar
+from rpo.systems.master.scheduler import gauss_seidel_order, tick_count
+from rpo.systems.master.slaves import Slave, open_slaves
+from rpo.systems.structure import SystemStructure, vector_elements
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 

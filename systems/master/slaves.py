@@ -20,8 +20,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 
-from systems.errors import FmuStepError
-from systems.structure import Component
+from rpo.systems.errors import FmuStepError
+from rpo.systems.structure import Component
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 

@@ -9,9 +9,9 @@ from typing import Any
 
 from lxml import etree
 
-from systems.errors import SystemStructureError
-from systems.ssp.xml import NS, OSP_ANNOTATION, RPO_ANNOTATION, parse, q
-from systems.structure import Component, Connection, SystemStructure
+from rpo.systems.errors import SystemStructureError
+from rpo.systems.ssp.xml import NS, OSP_ANNOTATION, RPO_ANNOTATION, parse, q
+from rpo.systems.structure import Component, Connection, SystemStructure
 
 # extracted .ssp archives live as long as the process (FMUs are loaded from them)
 _EXTRACTED: list[tempfile.TemporaryDirectory] = []

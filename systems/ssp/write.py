@@ -15,8 +15,8 @@ from typing import Any
 
 from lxml import etree
 
-from systems.ssp.xml import NS, OSP_ANNOTATION, RPO_ANNOTATION, q
-from systems.structure import Component, SystemStructure, variables
+from rpo.systems.ssp.xml import NS, OSP_ANNOTATION, RPO_ANNOTATION, q
+from rpo.systems.structure import Component, SystemStructure, variables
 
 _TYPES = {bool: "Boolean", int: "Integer", float: "Real", str: "String"}
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from lxml import etree
 
-from systems.errors import SystemStructureError
+from rpo.systems.errors import SystemStructureError
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
-from blocks.frames import angle_between, canonical, compose, dcm, inverse, quat, quat_rate, skew
+from rpo.blocks.frames import angle_between, canonical, compose, dcm, inverse, quat, quat_rate, skew
 
 quaternions = st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda q: np.linalg.norm(q) > 0.1)
 

@@ -5,8 +5,8 @@ import base64
 import numpy as np
 import pytest
 
-from blocks.errors import PortError
-from blocks.imagecodec import decode_image, encode_image
+from rpo.blocks.errors import PortError
+from rpo.blocks.imagecodec import decode_image, encode_image
 
 
 @pytest.mark.parametrize("dtype", [np.uint8, np.uint16])

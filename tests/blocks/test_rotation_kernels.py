@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from blocks import frames
-from blocks import rotation_kernels as rk
+from rpo.blocks import frames
+from rpo.blocks import rotation_kernels as rk
 
 
 def _random_quats(n, seed):

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 
-from fmus.build import FMU_DIR, REPO, build_fmu
+from rpo.fmus.build import FMU_DIR, REPO, build_fmu
 
 pytestmark = pytest.mark.fmu
 

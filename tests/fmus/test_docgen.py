@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fmus.docgen import DOCS, fmu_classes, page
+from rpo.fmus.docgen import DOCS, fmu_classes, page
 
 
 def test_every_fmu_page_is_current():
@@ -10,5 +10,5 @@ def test_every_fmu_page_is_current():
     assert {cls.__name__ for _, cls in pages} >= {"RpoDynamics", "RpoCamera", "RpoEstimator", "RpoController"}
     for script, cls in pages:
         path = DOCS / f"{cls.__name__}.md"
-        assert path.is_file(), f"{path} missing: run python -m fmus.docgen"
-        assert path.read_text() == page(script, cls), f"{path} is stale: run python -m fmus.docgen"
+        assert path.is_file(), f"{path} missing: run python -m rpo.fmus.docgen"
+        assert path.read_text() == page(script, cls), f"{path} is stale: run python -m rpo.fmus.docgen"

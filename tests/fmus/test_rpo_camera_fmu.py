@@ -13,8 +13,8 @@ import textwrap
 import numpy as np
 import pytest
 
-from blocks.imagecodec import decode_image
-from renderer.block import CameraBlock
+from rpo.blocks.imagecodec import decode_image
+from rpo.renderer.block import CameraBlock
 
 pytestmark = pytest.mark.fmu
 
@@ -61,7 +61,7 @@ CHILD = textwrap.dedent('''
 
 @pytest.fixture(scope="module")
 def camera_fmu(tmp_path_factory):
-    from fmus.build import REPO, build_fmu
+    from rpo.fmus.build import REPO, build_fmu
     return build_fmu(REPO / "fmus" / "rpo_camera_fmu.py", tmp_path_factory.mktemp("fmu"))
 
 

@@ -3,20 +3,20 @@
 import numpy as np
 import pytest
 
-from blocks.controller import ControllerBlock
+from rpo.blocks.controller import ControllerBlock
 
 FMU_SCRIPT = "rpo_controller_fmu.py"
 
 
 @pytest.fixture(scope="module")
 def controller_fmu(fmu_dir):
-    from fmus.build import FMU_DIR, build_fmu
+    from rpo.fmus.build import FMU_DIR, build_fmu
 
     return build_fmu(FMU_DIR / FMU_SCRIPT, fmu_dir)
 
 
 def test_in_process_variables_and_nan_tolerance():
-    from fmus.rpo_controller_fmu import RpoController
+    from rpo.fmus.rpo_controller_fmu import RpoController
 
     fmu = RpoController(instance_name="ctl", resources=".")
     names = set(fmu.variable_names())
@@ -61,10 +61,10 @@ def test_built_fmu_bad_parameter_is_reported_by_name(controller_fmu, init_error)
 @pytest.mark.fmu
 def test_truth_loop_through_the_master_matches_plain_blocks(controller_fmu, fmu_dir):
     """Dynamics FMU -> controller FMU -> dynamics FMU in systems.master, 60 s at 0.1 s."""
-    master = pytest.importorskip("systems.master.run")
-    from blocks.dynamics import DynamicsBlock
-    from fmus.build import FMU_DIR, build_fmu
-    from systems.structure import SystemStructure
+    master = pytest.importorskip("rpo.systems.master.run")
+    from rpo.blocks.dynamics import DynamicsBlock
+    from rpo.fmus.build import FMU_DIR, build_fmu
+    from rpo.systems.structure import SystemStructure
 
     dyn_fmu = build_fmu(FMU_DIR / "rpo_dynamics_fmu.py", fmu_dir)
     r0 = [0.3, 18.2, -0.2]

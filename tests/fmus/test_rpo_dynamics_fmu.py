@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from blocks.dynamics import SPEC, DynamicsBlock
+from rpo.blocks.dynamics import SPEC, DynamicsBlock
 
 FMU_SCRIPT = "rpo_dynamics_fmu.py"
 PARAMS = {"omega_IT_T0": [0.01, -0.02, 0.005], "r_TC_H0": [1.0, 18.0, -0.5], "j2_on": True,
@@ -32,13 +32,13 @@ def _block_run(n, dt=0.1):
 
 @pytest.fixture(scope="module")
 def dynamics_fmu(fmu_dir):
-    from fmus.build import FMU_DIR, build_fmu
+    from rpo.fmus.build import FMU_DIR, build_fmu
 
     return build_fmu(FMU_DIR / FMU_SCRIPT, fmu_dir)
 
 
 def test_in_process_variables_and_nan_input():
-    from fmus.rpo_dynamics_fmu import RpoDynamics
+    from rpo.fmus.rpo_dynamics_fmu import RpoDynamics
 
     fmu = RpoDynamics(instance_name="dyn", resources=".")
     vrs = {v.name: v.value_reference for v in fmu.vars.values()}

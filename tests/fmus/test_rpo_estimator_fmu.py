@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blocks.estimator.block import VisionEstimatorBlock
-from renderer.block import CameraBlock
+from rpo.blocks.estimator.block import VisionEstimatorBlock
+from rpo.renderer.block import CameraBlock
 
 FMU_SCRIPT = "rpo_estimator_fmu.py"
 POSE = {"r_CT_C": np.array([0.0, -18.0, 0.0]), "q_TC": np.array([0.0, 0.0, 0.0348995, 0.9993908]),
@@ -30,13 +30,13 @@ def block_outputs(pair):
 
 @pytest.fixture(scope="module")
 def estimator_fmu(fmu_dir):
-    from fmus.build import FMU_DIR, build_fmu
+    from rpo.fmus.build import FMU_DIR, build_fmu
 
     return build_fmu(FMU_DIR / FMU_SCRIPT, fmu_dir)
 
 
 def test_in_process_matches_block_and_tolerates_nan(pair, block_outputs):
-    from fmus.rpo_estimator_fmu import RpoEstimator
+    from rpo.fmus.rpo_estimator_fmu import RpoEstimator
 
     fmu = RpoEstimator(instance_name="est", resources=".")
     for n in ("img_left", "frame_count", "q_CI[4]", "r_CT_C_est[3]", "P_diag[12]", "est_valid", "latency_s",

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from blocks.frames import IDENTITY_Q
-from renderer.render import Renderer
+from rpo.blocks.frames import IDENTITY_Q
+from rpo.renderer.render import Renderer
 
 #: The paper's station-keeping view: chaser at [0, 18, 0] in {T}, {C} aligned with {T}.
 R_CT_C_18 = np.array([0.0, -18.0, 0.0])

@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from blocks.errors import ParameterError
-from renderer.camera import D_KC, R_LOS_C, StereoRig
+from rpo.blocks.errors import ParameterError
+from rpo.renderer.camera import D_KC, R_LOS_C, StereoRig
 
 
 def test_intrinsics_from_hfov():

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from renderer.cli_render import add_parser, main
+from rpo.renderer.cli_render import add_parser, main
 
 
 def test_render_writes_pair_and_depth(tmp_path):

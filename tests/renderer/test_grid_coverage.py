@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from renderer._jit import kernels
+from rpo.renderer._jit import kernels
 
 
 def _supersampled(g, a, b, w, n=400):

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from blocks.frames import IDENTITY_Q, dcm
-from renderer import materials as mat
-from renderer.render import Renderer, camera_pose
-from renderer.target import PartSpec, build_target, default_target
+from rpo.blocks.frames import IDENTITY_Q, dcm
+from rpo.renderer import materials as mat
+from rpo.renderer.render import Renderer, camera_pose
+from rpo.renderer.target import PartSpec, build_target, default_target
 
 R_CT_C_18 = np.array([0.0, -18.0, 0.0])  # chaser at [0, 18, 0] in {T}, {C} aligned with {T}
 SUN_C = np.array([0.3, 1.0, 0.5])
@@ -116,5 +116,5 @@ def test_part_moves_as_predicted_when_target_rotates():
 
 
 def default_target_parts():
-    from renderer.target import DEFAULT_PARTS
+    from rpo.renderer.target import DEFAULT_PARTS
     return DEFAULT_PARTS

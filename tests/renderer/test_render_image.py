@@ -4,11 +4,11 @@ import cv2
 import numpy as np
 import pytest
 
-from blocks.errors import PortError
-from blocks.frames import IDENTITY_Q
-from renderer import materials as mat
-from renderer.render import Renderer
-from renderer.target import PartSpec, build_target, default_target
+from rpo.blocks.errors import PortError
+from rpo.blocks.frames import IDENTITY_Q
+from rpo.renderer import materials as mat
+from rpo.renderer.render import Renderer
+from rpo.renderer.target import PartSpec, build_target, default_target
 
 R_CT_C_18 = np.array([0.0, -18.0, 0.0])
 SUN_C = np.array([0.3, 1.0, 0.5])

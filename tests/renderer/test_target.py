@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from blocks.errors import ParameterError
-from renderer.target import MeshFileError, default_target, load_target, target_from_spec
+from rpo.blocks.errors import ParameterError
+from rpo.renderer.target import MeshFileError, default_target, load_target, target_from_spec
 
 
 def test_default_target_dimensions():

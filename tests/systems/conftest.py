@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from systems.cli import ensure_fmus_built
-from systems.library import SYSTEMS
-from systems.ssp import read_system
+from rpo.systems.cli import ensure_fmus_built
+from rpo.systems.library import SYSTEMS
+from rpo.systems.ssp import read_system
 
 
 @pytest.fixture(scope="session")

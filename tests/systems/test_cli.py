@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from systems.ssp import write_ssd
-from systems.structure import Connection, SystemStructure
+from rpo.systems.ssp import write_ssd
+from rpo.systems.structure import Connection, SystemStructure
 
 pytestmark = pytest.mark.fmu
 
 
 def rpo(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "systems.cli", *map(str, args)], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "rpo.systems.cli", *map(str, args)], capture_output=True,
                           text=True, cwd=cwd, timeout=120)
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from systems.master.run import simulate_system
-from systems.structure import SystemStructure
+from rpo.systems.master.run import simulate_system
+from rpo.systems.structure import SystemStructure
 
 pytestmark = pytest.mark.fmu
 

@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from systems.master.run import simulate_system
-from systems.ssp import write_ssd
+from rpo.systems.master.run import simulate_system
+from rpo.systems.ssp import write_ssd
 
 pytestmark = pytest.mark.fmu
 RECORD = [f"dynamics.r_TC_H[{i}]" for i in (1, 2, 3)]
@@ -17,7 +17,7 @@ RECORD = [f"dynamics.r_TC_H[{i}]" for i in (1, 2, 3)]
 
 def test_free_drift_agrees_with_libcosim(shipped, tmp_path):
     pytest.importorskip("libcosimpy")
-    from systems.libcosim_run import run_libcosim
+    from rpo.systems.libcosim_run import run_libcosim
 
     structure = shipped("free_drift")
     write_ssd(structure, tmp_path / "SystemStructure.ssd")
@@ -35,7 +35,7 @@ def test_free_drift_agrees_with_libcosim(shipped, tmp_path):
 ])
 def test_bad_dynamics_parameters_are_one_line_errors(shipped, tmp_path, setting, message):
     shipped("free_drift")  # FMUs built
-    proc = subprocess.run([sys.executable, "-m", "systems.cli", "run", "systems/free_drift.ssd", "--no-progress",
+    proc = subprocess.run([sys.executable, "-m", "rpo.systems.cli", "run", "systems/free_drift.ssd", "--no-progress",
                            "--stop-time", "1", "--out", str(tmp_path), "--set", setting],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr

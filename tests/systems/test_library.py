@@ -1,11 +1,11 @@
-"""The committed system files are exactly what ``systems.library`` writes."""
+"""The committed system files are exactly what ``rpo.systems.library`` writes."""
 
 from __future__ import annotations
 
 import pytest
 
-from systems.library import BUILDERS, SYSTEMS
-from systems.ssp import read_system
+from rpo.systems.library import BUILDERS, SYSTEMS
+from rpo.systems.ssp import read_system
 
 
 @pytest.mark.parametrize("name", sorted(BUILDERS))
@@ -16,5 +16,5 @@ def test_committed_ssd_matches_its_builder(name):
     assert [(c.name, c.step, c.fmu.resolve()) for c in committed.components] == \
         [(c.name, c.step, c.fmu.resolve()) for c in built.components]
     for a, b in zip(committed.components, built.components):
-        assert a.params == b.params, f"{name}.ssd is stale: run python -m systems.library"
+        assert a.params == b.params, f"{name}.ssd is stale: run python -m rpo.systems.library"
     assert committed.connections == built.connections

@@ -6,8 +6,8 @@ import control
 import numpy as np
 import pytest
 
-from blocks.controller import design
-from systems.linearize import linearize_fmu
+from rpo.blocks.controller import design
+from rpo.systems.linearize import linearize_fmu
 
 pytestmark = pytest.mark.fmu
 

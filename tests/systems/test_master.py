@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from systems.errors import FmuStepError, SystemStructureError
-from systems.master.run import Manipulator, simulate_system
-from systems.master.scheduler import gauss_seidel_order
-from systems.structure import SystemStructure
+from rpo.systems.errors import FmuStepError, SystemStructureError
+from rpo.systems.master.run import Manipulator, simulate_system
+from rpo.systems.master.scheduler import gauss_seidel_order
+from rpo.systems.structure import SystemStructure
 
 pytestmark = pytest.mark.fmu
 
@@ -142,7 +142,7 @@ def test_manipulator_drops_a_publish(ramp_fmu):
 
 
 def test_blackout_and_random_drops(ramp_fmu):
-    from systems.faults import Blackout, RandomDrops
+    from rpo.systems.faults import Blackout, RandomDrops
 
     blackout, drops = Blackout("slow", 0.5, 1.5), RandomDrops("fast", 0.5, seed=3)
     r = simulate_system(two_rate(ramp_fmu), 2.0, manipulators=[blackout, drops])

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from systems.master.run import simulate_system
-from systems.motion_report import CONVERGED_S, motion_errors, motion_report
+from rpo.systems.master.run import simulate_system
+from rpo.systems.motion_report import CONVERGED_S, motion_errors, motion_report
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 

@@ -7,10 +7,10 @@ import zipfile
 import numpy as np
 import pytest
 
-from systems.errors import SystemStructureError
-from systems.master.run import simulate_system
-from systems.ssp import read_system, write_ssd, write_ssp
-from systems.structure import SystemStructure
+from rpo.systems.errors import SystemStructureError
+from rpo.systems.master.run import simulate_system
+from rpo.systems.ssp import read_system, write_ssd, write_ssp
+from rpo.systems.structure import SystemStructure
 
 pytestmark = pytest.mark.fmu
 
@@ -57,7 +57,7 @@ def test_ssp_zip_runs_like_the_ssd(ramp_fmu, tmp_path):
 
 def test_same_system_in_libcosim(ramp_fmu, tmp_path):
     pytest.importorskip("libcosimpy")
-    from systems.libcosim_run import run_libcosim
+    from rpo.systems.libcosim_run import run_libcosim
 
     s = SystemStructure("open", base_step=0.1)
     s.add("a", ramp_fmu, 0.1, k=1.0)

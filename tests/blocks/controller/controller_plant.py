@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from blocks.dynamics import DynamicsBlock
-from blocks.frames import dcm
+from rpo.blocks.dynamics import DynamicsBlock
+from rpo.blocks.frames import dcm
 
 
 class DynamicsPlant:

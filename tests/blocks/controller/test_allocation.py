@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from blocks.controller.allocation import ThrusterAllocator
+from rpo.blocks.controller.allocation import ThrusterAllocator
 
 
 def test_sides_and_exact_force_inside_limits():

@@ -6,9 +6,9 @@ import control
 import numpy as np
 import pytest
 
-from blocks.controller import SPEC
-from blocks.controller import design as d
-from blocks.controller.design_sim import linearize_dynamics, simulate_offset
+from rpo.blocks.controller import SPEC
+from rpo.blocks.controller import design as d
+from rpo.blocks.controller.design_sim import linearize_dynamics, simulate_offset
 
 N = d.mean_motion()
 

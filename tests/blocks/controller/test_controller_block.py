@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from blocks.controller import ControllerBlock
-from blocks.errors import ParameterError, PortError
+from rpo.blocks.controller import ControllerBlock
+from rpo.blocks.errors import ParameterError, PortError
 
 POINTING = {"r_CT_C": np.array([0.0, -18.0, 0.0]), "v_TC_C": np.zeros(3), "q_TC": np.array([0, 0, 0, 1.0]),
             "omega_IT_T": np.zeros(3), "est_valid": True, "omega_IC_C": np.zeros(3)}
@@ -129,7 +129,7 @@ def test_step_uses_guidance_at_end_of_step():
 def test_docs_variable_table_is_current():
     from pathlib import Path
 
-    from blocks.controller import SPEC
+    from rpo.blocks.controller import SPEC
 
     text = (Path(__file__).resolve().parents[3] / "docs" / "blocks" / "controller.md").read_text()
     table = text.split("<!-- table:begin -->\n")[1].split("<!-- table:end -->")[0].strip()

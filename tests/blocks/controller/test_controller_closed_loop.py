@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from controller_plant import DynamicsPlant, run_loop
 
-from blocks.controller import R_LOS_C, ControllerBlock
-from blocks.frames import angle_between
+from rpo.blocks.controller import R_LOS_C, ControllerBlock
+from rpo.blocks.frames import angle_between
 
 DT = 0.1
 

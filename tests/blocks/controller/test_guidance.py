@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from blocks.controller.guidance import WaypointTable, smoothstep5
-from blocks.controller.spec import SPEC
-from blocks.errors import ParameterError
+from rpo.blocks.controller.guidance import WaypointTable, smoothstep5
+from rpo.blocks.controller.spec import SPEC
+from rpo.blocks.errors import ParameterError
 
 
 def test_smoothstep_end_conditions_and_midpoint():

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from blocks.controller import sliding_mode as sm
-from blocks.controller.spec import R_LOS_C
-from blocks.frames import dcm
+from rpo.blocks.controller import sliding_mode as sm
+from rpo.blocks.controller.spec import R_LOS_C
+from rpo.blocks.frames import dcm
 
 
 def test_reaching_law_linear_and_saturated():

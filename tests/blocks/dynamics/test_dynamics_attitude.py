@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from blocks import frames
-from blocks.dynamics import DynamicsBlock
-from blocks.dynamics.attitude import euler_rates, inertia_problems
+from rpo.blocks import frames
+from rpo.blocks.dynamics import DynamicsBlock
+from rpo.blocks.dynamics.attitude import euler_rates, inertia_problems
 
 I_ASYM = np.array([[1300.0, 40.0, -25.0], [40.0, 1700.0, 60.0], [-25.0, 60.0, 2000.0]])
 

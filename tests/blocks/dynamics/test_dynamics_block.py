@@ -5,10 +5,10 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from blocks import frames
-from blocks.dynamics import SPEC, DynamicsBlock
-from blocks.dynamics.propagator import derivative
-from blocks.errors import ParameterError, PortError
+from rpo.blocks import frames
+from rpo.blocks.dynamics import SPEC, DynamicsBlock
+from rpo.blocks.dynamics.propagator import derivative
+from rpo.blocks.errors import ParameterError, PortError
 
 TUMBLE = {"q_TH0": [0.2, -0.1, 0.4, 0.8], "omega_IT_T0": [0.02, -0.03, 0.01],
           "q_CT0": [-0.3, 0.1, 0.2, 0.9], "omega_IC_C0": [0.01, 0.02, -0.015],

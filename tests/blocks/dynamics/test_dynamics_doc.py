@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from blocks.dynamics import SPEC
+from rpo.blocks.dynamics import SPEC
 
 DOC = Path(__file__).resolve().parents[3] / "docs" / "blocks" / "dynamics.md"
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from blocks.dynamics import DynamicsBlock
-from blocks.dynamics.orbit import (J2, MU, R_E, differential_gravity, elements_to_inertial, gravity,
+from rpo.blocks.dynamics import DynamicsBlock
+from rpo.blocks.dynamics.orbit import (J2, MU, R_E, differential_gravity, elements_to_inertial, gravity,
                                    gravity_pair, hill_frame, j2_acceleration)
 
 

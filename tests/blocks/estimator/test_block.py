@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from blocks.errors import ParameterError
-from blocks.estimator.block import VisionEstimatorBlock
-from blocks.estimator.spec import SPEC
-from blocks.frames import angle_between
-from blocks.imagecodec import encode_image
-from renderer.block import CameraBlock
+from rpo.blocks.errors import ParameterError
+from rpo.blocks.estimator.block import VisionEstimatorBlock
+from rpo.blocks.estimator.spec import SPEC
+from rpo.blocks.frames import angle_between
+from rpo.blocks.imagecodec import encode_image
+from rpo.renderer.block import CameraBlock
 
 REPO = Path(__file__).resolve().parents[3]
 SUN_C = np.array([0.2, 0.9, 0.3]) / np.linalg.norm([0.2, 0.9, 0.3])

@@ -9,11 +9,11 @@ from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
-from blocks.estimator.ekf import AttitudeFilter, PositionFilter, attitude_error
-from blocks.estimator.models import (
+from rpo.blocks.estimator.ekf import AttitudeFilter, PositionFilter, attitude_error
+from rpo.blocks.estimator.models import (
     cw_discrete, euler_rhs, expm, mean_motion, propagate_attitude, van_loan,
 )
-from blocks.frames import quat_rate, skew
+from rpo.blocks.frames import quat_rate, skew
 
 N_ORBIT = mean_motion(500e3)
 I_T = np.array([[850.0, 20.0, -10.0], [20.0, 1100.0, 15.0], [-10.0, 15.0, 1300.0]])

@@ -8,10 +8,10 @@ import trimesh
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from blocks.estimator.front_surface import FrontSurfaceModel, front_surface
-from blocks.frames import dcm
-from renderer.camera import StereoRig
-from renderer.target import default_target
+from rpo.blocks.estimator.front_surface import FrontSurfaceModel, front_surface
+from rpo.blocks.frames import dcm
+from rpo.renderer.camera import StereoRig
+from rpo.renderer.target import default_target
 
 RIG = StereoRig()
 Q_ID = np.array([0.0, 0.0, 0.0, 1.0])

@@ -7,14 +7,14 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from blocks.errors import ParameterError
-from blocks.estimator.front_surface import FrontSurfaceModel
-from blocks.estimator.horn import horn_absolute_orientation
-from blocks.estimator.icp import IcpConfig, icp
-from blocks.estimator.registration import register
-from blocks.frames import angle_between, dcm
-from renderer.camera import StereoRig
-from renderer.target import default_target
+from rpo.blocks.errors import ParameterError
+from rpo.blocks.estimator.front_surface import FrontSurfaceModel
+from rpo.blocks.estimator.horn import horn_absolute_orientation
+from rpo.blocks.estimator.icp import IcpConfig, icp
+from rpo.blocks.estimator.registration import register
+from rpo.blocks.frames import angle_between, dcm
+from rpo.renderer.camera import StereoRig
+from rpo.renderer.target import default_target
 
 R_DEFAULT = np.array([0.0, -18.0, 0.0])  # chaser at [0, 18, 0] in {T}, {C} = {T}: target at -18 Y_C
 
@@ -149,8 +149,8 @@ def test_icp_config_validation_lists_problems():
 @pytest.fixture(scope="module")
 def rendered_cases():
     """20 rendered poses at ~18 m: truth, a 10 deg / 0.5 m wrong start, the stereo points."""
-    render = pytest.importorskip("renderer.render")
-    from blocks.estimator.stereo import StereoConfig, stereo_points
+    render = pytest.importorskip("rpo.renderer.render")
+    from rpo.blocks.estimator.stereo import StereoConfig, stereo_points
 
     ren = render.Renderer()
     rig = ren.rig

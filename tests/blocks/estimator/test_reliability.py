@@ -8,10 +8,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
-from blocks.estimator.fusion import Fusion, FusionConfig
-from blocks.estimator.measurement import ImageMeasurement
-from blocks.estimator.models import mean_motion
-from blocks.estimator.reliability import ReliabilityConfig, classify_gate, classify_icp, gate_threshold
+from rpo.blocks.estimator.fusion import Fusion, FusionConfig
+from rpo.blocks.estimator.measurement import ImageMeasurement
+from rpo.blocks.estimator.models import mean_motion
+from rpo.blocks.estimator.reliability import ReliabilityConfig, classify_gate, classify_icp, gate_threshold
 
 REL = ReliabilityConfig(min_points=100, max_residual=0.2, gate_probability=0.999)
 Q_TC = Rotation.from_euler("xyz", [10, -20, 5], degrees=True).as_quat()

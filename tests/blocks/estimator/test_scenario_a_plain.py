@@ -15,11 +15,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blocks.dynamics import DynamicsBlock
-from blocks.estimator.block import VisionEstimatorBlock
-from blocks.estimator.models import mean_motion
-from blocks.frames import angle_between
-from renderer.block import CameraBlock
+from rpo.blocks.dynamics import DynamicsBlock
+from rpo.blocks.estimator.block import VisionEstimatorBlock
+from rpo.blocks.estimator.models import mean_motion
+from rpo.blocks.frames import angle_between
+from rpo.renderer.block import CameraBlock
 
 ALT = 500e3
 OMEGA_T0 = np.array([0.008, -0.010, 0.012])  # rad/s, |omega| = 1.0 deg/s

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from blocks.errors import ParameterError, PortError
-from blocks.estimator.front_surface import FrontSurfaceModel
-from blocks.estimator.stereo import StereoConfig, reproject, stereo_points
-from renderer.camera import StereoRig
+from rpo.blocks.errors import ParameterError, PortError
+from rpo.blocks.estimator.front_surface import FrontSurfaceModel
+from rpo.blocks.estimator.stereo import StereoConfig, reproject, stereo_points
+from rpo.renderer.camera import StereoRig
 
 RIG = StereoRig()
 
@@ -172,7 +172,7 @@ POSES = [  # (rotation vector of q_TC [rad], r_CT_C [m], sun_C)
 
 @pytest.fixture(scope="module")
 def rendered():
-    render = pytest.importorskip("renderer.render")
+    render = pytest.importorskip("rpo.renderer.render")
     ren = render.Renderer()
     frames = []
     for rotvec, r, sun in POSES:

@@ -12,9 +12,9 @@ import cv2
 import numpy as np
 import pytest
 
-from blocks.estimator.stereo import StereoConfig, disparity_map, stereo_points
-from blocks.estimator.subpixel import refine_disparity, window_ssd
-from renderer.camera import StereoRig
+from rpo.blocks.estimator.stereo import StereoConfig, disparity_map, stereo_points
+from rpo.blocks.estimator.subpixel import refine_disparity, window_ssd
+from rpo.renderer.camera import StereoRig
 
 from test_stereo import _textured_plane  # same directory (rootdir import mode); an independent ray caster
 
@@ -75,7 +75,7 @@ def test_empty_disparity_is_returned_unchanged():
 @pytest.fixture(scope="module")
 def paddle_frame():
     """The closed-loop pose at t = 600 s (paddle edge-on in the sun) and its paddle pixels."""
-    render = pytest.importorskip("renderer.render")
+    render = pytest.importorskip("rpo.renderer.render")
     ren = render.Renderer()
     q = np.array([0.261921, -0.010008, 0.011425, 0.96497])
     r = np.array([-0.084942, -20.636174, -0.045358])
