@@ -16,6 +16,7 @@ import shutil
 import tempfile
 from importlib import import_module
 from pathlib import Path
+from typing import Sequence
 
 from pythonfmu.builder import FmuBuilder
 
@@ -34,14 +35,20 @@ def fmu_scripts() -> list[Path]:
     return sorted(FMU_DIR.glob("rpo_*_fmu.py"))
 
 
-def build_fmu(script: Path, out_dir: Path = DEFAULT_OUT) -> Path:
-    """Build one FMU from its script; returns the ``.fmu`` path."""
+def build_fmu(script: Path, out_dir: Path = DEFAULT_OUT, extra_files: Sequence[Path] = ()) -> Path:
+    """Build one FMU from its script; returns the ``.fmu`` path.
+
+    ``extra_files`` are modules (or folders) outside ``rpo`` that the script
+    imports, e.g. a user's own block beside its FMU script: pythonfmu bundles
+    only the script and the named project files into ``resources/``.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         req = Path(tmp) / "requirements.txt"
         req.write_text("\n".join(REQUIREMENTS) + "\n")
-        return Path(FmuBuilder.build_FMU(script, dest=out_dir, project_files=[req, _stage_rpo(Path(tmp))]))
+        files = [req, _stage_rpo(Path(tmp)), *map(Path, extra_files)]
+        return Path(FmuBuilder.build_FMU(script, dest=out_dir, project_files=files))
 
 
 def _stage_rpo(tmp: Path) -> Path:
