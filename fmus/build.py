@@ -16,14 +16,16 @@ import shutil
 import tempfile
 from importlib import import_module
 from pathlib import Path
-from typing import Sequence
+from typing import Iterable, Sequence
 
 from pythonfmu.builder import FmuBuilder
 
 import rpo
+from rpo.fmus.locations import fmu_dir
 
 REPO = Path(__file__).resolve().parent.parent
 FMU_DIR = Path(__file__).resolve().parent
+# where the shipped .ssd files point (``../build/fmus``); builds go to fmu_dir()
 DEFAULT_OUT = REPO / "build" / "fmus"
 # rpo subpackages an FMU needs at run time (rpo.systems is the master's side)
 BUNDLED_SUBPACKAGES = ("blocks", "renderer", "fmus")
@@ -35,14 +37,14 @@ def fmu_scripts() -> list[Path]:
     return sorted(FMU_DIR.glob("rpo_*_fmu.py"))
 
 
-def build_fmu(script: Path, out_dir: Path = DEFAULT_OUT, extra_files: Sequence[Path] = ()) -> Path:
-    """Build one FMU from its script; returns the ``.fmu`` path.
+def build_fmu(script: Path, out_dir: Path | None = None, extra_files: Sequence[Path] = ()) -> Path:
+    """Build one FMU from its script into ``out_dir`` (default :func:`fmu_dir`).
 
     ``extra_files`` are modules (or folders) outside ``rpo`` that the script
     imports, e.g. a user's own block beside its FMU script: pythonfmu bundles
     only the script and the named project files into ``resources/``.
     """
-    out_dir = Path(out_dir)
+    out_dir = fmu_dir(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         req = Path(tmp) / "requirements.txt"
@@ -55,7 +57,9 @@ def _stage_rpo(tmp: Path) -> Path:
     """A clean copy of the ``rpo`` package (no caches, no master) under ``tmp/rpo``."""
     root = tmp / "rpo"
     root.mkdir()
-    shutil.copy2(Path(rpo.__file__), root / "__init__.py")
+    # the root modules (__init__, errors: the base every layer subclasses), not its folders
+    for module in Path(rpo.__file__).parent.glob("*.py"):
+        shutil.copy2(module, root / module.name)
     for sub in BUNDLED_SUBPACKAGES:
         # the installed package: a checkout (editable) and site-packages alike
         src = Path(import_module(f"rpo.{sub}").__file__).parent
@@ -63,7 +67,41 @@ def _stage_rpo(tmp: Path) -> Path:
     return root
 
 
-def build_all(out_dir: Path = DEFAULT_OUT, names: list[str] | None = None) -> list[Path]:
-    """Build every FMU (or those whose script stem contains one of ``names``)."""
+def build_all(out_dir: Path | None = None, names: list[str] | None = None) -> list[Path]:
+    """Build every FMU (or those whose script stem contains one of ``names``).
+
+    ``out_dir`` defaults to :func:`~rpo.fmus.locations.fmu_dir`: ``build/fmus``
+    in a checkout, the per-user cache when installed.
+    """
     scripts = [s for s in fmu_scripts() if not names or any(n in s.stem for n in names)]
     return [build_fmu(s, out_dir) for s in scripts]
+
+
+def ensure_built(fmus: Iterable[Path], out_dir: Path | None = None) -> list[Path]:
+    """Build every FMU into ``out_dir`` if one of ``fmus`` there is missing or stale.
+
+    Parameters
+    ----------
+    fmus : iterable of Path
+        The ``.fmu`` files a system names; only those inside ``out_dir`` are
+        the project's own (others are left alone).
+    out_dir : Path, optional
+        The project's FMU folder (default :func:`~rpo.fmus.locations.fmu_dir`).
+
+    Returns
+    -------
+    list of Path
+        The FMUs built (empty when everything was up to date).
+    """
+    folder = fmu_dir(out_dir).resolve()
+    newest = source_mtime()
+    stale = [f for f in fmus if Path(f).parent.resolve() == folder
+             and (not Path(f).is_file() or Path(f).stat().st_mtime < newest)]
+    return build_all(folder) if stale else []
+
+
+def source_mtime() -> float:
+    """Modification time of the newest file bundled into the FMUs."""
+    roots = [Path(import_module(f"rpo.{sub}").__file__).parent for sub in BUNDLED_SUBPACKAGES]
+    files = [Path(rpo.__file__), *(f for root in roots for f in root.rglob("*.py"))]
+    return max(f.stat().st_mtime for f in files)
