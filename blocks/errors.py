@@ -1,14 +1,16 @@
-"""Exception classes shared by every layer of rpo-cosim.
+"""Exception classes of the block layer (ports and parameters).
 
 They subclass the built-ins (python-control's habit) so callers may catch
-``ValueError`` or ``RuntimeError`` without knowing about rpo-cosim.
+``ValueError`` without knowing about rpo-cosim. The base ``RpoError`` lives
+in :mod:`rpo.errors`, below every layer; it is re-exported here for the
+blocks, the renderer and the FMU wrappers.
 """
 
 from __future__ import annotations
 
+from rpo.errors import RpoError
 
-class RpoError(Exception):
-    """Base class of every error rpo-cosim raises on purpose."""
+__all__ = ["RpoError", "PortError", "ParameterError"]
 
 
 class PortError(RpoError, ValueError):

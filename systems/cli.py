@@ -18,7 +18,7 @@ from typing import Any
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from rpo.blocks.errors import RpoError  # noqa: E402
+from rpo.errors import RpoError  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 SYSTEMS = Path(__file__).resolve().parent

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from rpo.blocks.errors import RpoError
+from rpo.errors import RpoError
 
 
 class SystemStructureError(RpoError, ValueError):
