@@ -103,5 +103,5 @@ def ensure_built(fmus: Iterable[Path], out_dir: Path | None = None) -> list[Path
 def source_mtime() -> float:
     """Modification time of the newest file bundled into the FMUs."""
     roots = [Path(import_module(f"rpo.{sub}").__file__).parent for sub in BUNDLED_SUBPACKAGES]
-    files = [Path(rpo.__file__), *(f for root in roots for f in root.rglob("*.py"))]
+    files = [*Path(rpo.__file__).parent.glob("*.py"), *(f for root in roots for f in root.rglob("*.py"))]
     return max(f.stat().st_mtime for f in files)
