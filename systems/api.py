@@ -1,0 +1,333 @@
+"""The Python API: run a system, load one, build the FMUs, export an ``.ssp``.
+
+Re-exported lazily by the root package, so ``import rpo`` stays cheap::
+
+    import rpo
+    result = rpo.run("truth_loop", stop_time=200.0, set={"controller.k_p": 0.08})
+    result.summary["wall time [s]"], result.samples["dynamics.r_TC_H[2]"][-1]
+
+Everything the command line does goes through the same master
+(:func:`rpo.systems.master.run.simulate_system`) with one
+:class:`~rpo.systems.master.options.RunOptions`; see ``docs/python-api.md``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import io
+import json
+import tempfile
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from rpo.errors import RpoError
+from rpo.fmus.locations import SHIPPED_FMU_DIR, fmu_dir as _fmu_dir
+from rpo.systems.errors import SystemStructureError
+from rpo.systems.master.options import RunOptions
+from rpo.systems.structure import SystemStructure, vector_elements
+
+__all__ = ["Result", "run", "load_system", "build_fmus", "export", "shipped_systems", "ReportError"]
+
+
+class ReportError(RpoError, RuntimeError):
+    """A scenario report failed after the run (the results are kept)."""
+
+
+class MissingDependencyError(RpoError, ImportError):
+    """An optional package a call needs is not installed."""
+
+
+@dataclass(frozen=True)
+class Result:
+    """What :func:`run` gives back.
+
+    Attributes
+    ----------
+    system : str
+        The system's name.
+    samples : ndarray
+        Structured array: ``time`` [s] and one float column per recorded
+        ``"component.variable"`` (vectors as ``name[1]``, ``name[2]`` ...).
+    summary : dict
+        The scenario report's summary (``summary.json``) where the system has
+        a report, else simulated time, wall time and real-time factor.
+    csv_path : Path or None
+        ``results.csv`` when ``out`` was given.
+    out_dir : Path or None
+        The output folder (``results.csv``, ``summary.*``, figures).
+    wall_time : float
+        Wall-clock time of the master loop [s].
+    sim_time : float
+        Simulated time [s].
+    steps : dict
+        Steps taken per component.
+    """
+
+    system: str
+    samples: np.ndarray
+    summary: dict = field(default_factory=dict)
+    csv_path: Path | None = None
+    out_dir: Path | None = None
+    wall_time: float = 0.0
+    sim_time: float = 0.0
+    steps: dict = field(default_factory=dict)
+
+    @property
+    def time(self) -> np.ndarray:
+        """Sample times [s]."""
+        return self.samples["time"]
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.sim_time / self.wall_time if self.wall_time > 0 else float("inf")
+
+    def column(self, name: str) -> np.ndarray:
+        """One recorded variable: ``(N,)``, or ``(N, n)`` for a vector base name.
+
+        Parameters
+        ----------
+        name : str
+            ``"component.variable"``, e.g. ``"dynamics.r_TC_H[2]"`` or
+            ``"dynamics.r_TC_H"`` (all elements).
+
+        Raises
+        ------
+        KeyError
+            No such column; the message lists a few that exist.
+        """
+        names = self.samples.dtype.names
+        if name in names:
+            return self.samples[name]
+        elements = vector_elements(dict.fromkeys(names), name)
+        if not elements:
+            raise KeyError(f"{name!r} is not recorded in {self.system} (columns: {', '.join(names[:6])} ...)")
+        return np.column_stack([self.samples[e] for e in elements])
+
+    def to_dataframe(self):
+        """The samples as a pandas DataFrame indexed by ``time`` [s].
+
+        Raises
+        ------
+        MissingDependencyError
+            pandas is not installed (it is optional).
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise MissingDependencyError("Result.to_dataframe needs pandas: pip install pandas") from None
+        return pd.DataFrame(self.samples).set_index("time")
+
+
+def shipped_systems() -> list[str]:
+    """Names of the systems shipped with the package (``proximity``, ...)."""
+    return sorted(p.name[:-4] for p in resources.files("rpo.systems").iterdir() if p.name.endswith(".ssd"))
+
+
+def load_system(system: str | Path | SystemStructure, fmu_dir: str | Path | None = None,
+                build: bool = True) -> SystemStructure:
+    """Load a system ready to run, its project FMUs built.
+
+    Parameters
+    ----------
+    system : str, Path or SystemStructure
+        A shipped system's name (``"proximity"``, see :func:`shipped_systems`),
+        an ``.ssd``/``.ssp`` file, or a structure (copied, never changed).
+    fmu_dir : str or Path, optional
+        Where the project's FMUs are built and loaded from; default
+        :func:`rpo.fmus.locations.fmu_dir` (``build/fmus`` in a checkout,
+        the per-user cache when installed).
+    build : bool
+        Build the project's FMUs when missing or older than the code.
+
+    Returns
+    -------
+    SystemStructure
+        Components that name the shipped ``build/fmus/`` folder point to
+        ``fmu_dir`` instead; other FMUs are left where they are.
+
+    Raises
+    ------
+    SystemStructureError
+        No such file or shipped system, or the file is not a valid system.
+    """
+    from rpo.systems.ssp import read_system
+
+    if isinstance(system, SystemStructure):
+        structure = copy.deepcopy(system)
+    else:
+        structure = read_system(_system_path(system))
+    folder = _fmu_dir(fmu_dir)
+    for comp in structure.components:
+        # the shipped files say ../build/fmus/X.fmu: the project's own FMUs, wherever built
+        if comp.fmu.parent.resolve() == SHIPPED_FMU_DIR.resolve():
+            comp.fmu = folder / comp.fmu.name
+    if build:
+        from rpo.fmus.build import ensure_built
+
+        ensure_built([c.fmu for c in structure.components], folder)
+    return structure
+
+
+def _system_path(system: str | Path) -> Path:
+    path = Path(system)
+    if path.is_file():
+        return path
+    name = str(system)
+    if path.suffix == "" and name in shipped_systems():
+        ref = resources.files("rpo.systems").joinpath(f"{name}.ssd")
+        return Path(str(ref))  # a plain install: the package is a folder on disk
+    raise SystemStructureError(f"no system file or shipped system named {name!r} "
+                               f"(shipped: {', '.join(shipped_systems())})", "load_system")
+
+
+def run(system: str | Path | SystemStructure, stop_time: float | None = None,
+        set: Mapping[str, Any] | None = None, out: str | Path | None = None,  # noqa: A002 - the documented name
+        observers: Iterable[Any] = (), **options: Any) -> Result:
+    """Run a system with the project's master and return its results.
+
+    Parameters
+    ----------
+    system : str, Path or SystemStructure
+        A shipped system's name, an ``.ssd``/``.ssp`` file or a structure
+        (see :func:`load_system`; a structure passed in is not changed).
+    stop_time : float, optional
+        End time [s]; default the system's own.
+    set : mapping, optional
+        Parameter values by ``"component.variable"``; a sequence value sets a
+        vector's elements (``{"dynamics.r_TC_H0": [0, 18, 0]}``) [SI units].
+    out : str or Path, optional
+        Folder for ``results.csv`` (streamed), ``summary.txt``/``.json`` and
+        the report's figures; default: nothing written to disk.
+    observers : iterable of Observer
+        Extra observers of the run (they only watch).
+    **options
+        Other :class:`~rpo.systems.master.options.RunOptions` fields:
+        ``output_interval`` [s], ``record``, ``algorithm``, ``progress``,
+        ``manipulators``; and ``report=False`` to skip the scenario report,
+        ``fmu_dir`` to build and load the FMUs elsewhere.
+
+    Returns
+    -------
+    Result
+
+    Raises
+    ------
+    SystemStructureError
+        Unknown system, option, parameter or variable (checked before running).
+    FmuStepError
+        An FMU failed; with ``out`` the samples so far are in ``results.csv``.
+    ReportError
+        The run finished but its report failed.
+    """
+    from rpo.systems.master.run import simulate_system
+
+    want_report = options.pop("report", True)
+    structure = load_system(system, fmu_dir=options.pop("fmu_dir", None))
+    _apply(structure, set or {})
+    unknown = sorted(k for k in options if k not in _RUN_OPTION_NAMES)
+    if unknown:
+        raise SystemStructureError(f"unknown run option(s) {unknown} (known: {sorted(_RUN_OPTION_NAMES)})",
+                                   "rpo.run")
+    report = _report_for(structure.name) if want_report else None
+    watchers = report.observers(structure) if report else []
+    out_dir = Path(out) if out is not None else None
+    run_options = RunOptions(stop_time=stop_time, out_dir=out_dir, observers=(*watchers, *observers), **options)
+    raw = simulate_system(structure, run_options)
+    summary = {"simulated [s]": raw.sim_time, "wall time [s]": raw.wall_time,
+               "real-time factor": raw.real_time_factor}
+    if report is not None:
+        summary = _write_report(report, structure, raw, out_dir, watchers)
+    return Result(structure.name, raw.samples, summary, raw.csv_path, out_dir, raw.wall_time, raw.sim_time,
+                  dict(raw.steps))
+
+
+# RunOptions fields a caller may pass through run(**options); run() sets the others itself
+_RUN_OPTION_NAMES = {f.name for f in fields(RunOptions)} - {"stop_time", "out_dir", "observers"}
+
+
+def _report_for(name: str):
+    # the one import site of the report registry
+    from rpo.systems.reports.registry import report_for
+
+    return report_for(name)
+
+
+def _write_report(report, structure: SystemStructure, raw, out_dir: Path | None, watchers) -> dict:
+    """Write the report (into a scratch folder without ``out``) and read its summary back."""
+    with tempfile.TemporaryDirectory(prefix="rpo-report-") as scratch:
+        folder = out_dir if out_dir is not None else Path(scratch)
+        try:
+            # the report prints its summary for the command line; the API returns it instead
+            with contextlib.redirect_stdout(io.StringIO()):
+                report.write(structure, raw, folder, watchers)
+        except Exception as exc:  # noqa: BLE001 - name the report, keep the results
+            raise ReportError(f"{structure.name}: the report failed ({type(exc).__name__}: {exc}); "
+                              f"results in {raw.csv_path or 'memory only'}") from exc
+        path = folder / "summary.json"
+        return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def _apply(structure: SystemStructure, values: Mapping[str, Any]) -> None:
+    for target, value in values.items():
+        if isinstance(value, (list, tuple, np.ndarray)):
+            for i, v in enumerate(np.asarray(value).ravel().tolist(), start=1):
+                structure.set(f"{target}[{i}]", v)
+        else:
+            structure.set(target, value.item() if isinstance(value, np.generic) else value)
+
+
+def build_fmus(out: str | Path | None = None, names: Iterable[str] | None = None) -> list[Path]:
+    """Build the project's FMUs.
+
+    Parameters
+    ----------
+    out : str or Path, optional
+        Output folder; default :func:`rpo.fmus.locations.fmu_dir`.
+    names : iterable of str, optional
+        Only FMUs whose script name contains one of these (``"dynamics"``).
+
+    Returns
+    -------
+    list of Path
+        The ``.fmu`` files written.
+    """
+    from rpo.fmus.build import build_all
+
+    return build_all(_fmu_dir(out), list(names) if names else None)
+
+
+def export(system: str | Path | SystemStructure, out: str | Path,
+           set: Mapping[str, Any] | None = None) -> Path:  # noqa: A002 - same name as in run()
+    """Write a self-contained ``.ssp``: the system with its FMUs inside.
+
+    Parameters
+    ----------
+    system : str, Path or SystemStructure
+        As for :func:`load_system`.
+    out : str or Path
+        The archive to write (``.ssp``); its folder is created.
+    set : mapping, optional
+        Parameter values baked into the archive, as for :func:`run`.
+
+    Returns
+    -------
+    Path
+        The archive: ``SystemStructure.ssd`` naming ``resources/X.fmu``, and
+        the FMUs; it runs in this master (:func:`run`) and in libcosim.
+    """
+    from rpo.systems.ssp import write_ssp
+
+    out = Path(out)
+    if out.suffix.lower() != ".ssp":
+        raise SystemStructureError(f"export writes an .ssp archive, got {out.name!r}", "rpo.export")
+    structure = load_system(system)
+    _apply(structure, set or {})
+    structure.validate()
+    return write_ssp(structure, out)
+
