@@ -184,6 +184,129 @@ def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray, point_weight: float
     return sol[:3], sol[3:]
 
 
+@dataclass(frozen=True)
+class _Problem:
+    """The checked inputs of one :func:`icp` call, built by :func:`_prepare`.
+
+    ``normals_T`` is None for point-to-point (the normals are not used).
+    """
+
+    P: np.ndarray  # (n, 3) measured points in {C} [m], finite rows only
+    X: np.ndarray  # (m, 3) model points in {T} [m]
+    normals_T: np.ndarray | None  # (m, 3) model normals in {T}, point-to-plane only
+    tree: cKDTree  # on X, built once per call
+    q0: np.ndarray  # initial quaternion {C} -> {T}
+    r0: np.ndarray  # initial chaser -> target position in {C} [m]
+    config: IcpConfig
+
+
+@dataclass(frozen=True)
+class _LoopEnd:
+    """Where the iteration loop stopped: the pose, or why it failed."""
+
+    D_TC: np.ndarray
+    r: np.ndarray
+    iterations: int
+    converged: bool
+    reason: str
+    failed: bool = False
+    n_used: int = 0
+
+
+def _prepare(points_C: np.ndarray, model_points_T: np.ndarray, model_normals_T: np.ndarray | None,
+             q0: np.ndarray, r0: np.ndarray, config: IcpConfig) -> tuple[_Problem | None, str]:
+    """Check and convert the inputs of :func:`icp`.
+
+    Returns
+    -------
+    problem : _Problem or None
+        The checked inputs, None when ICP cannot run.
+    reason : str
+        Why it cannot run (``""`` when it can).
+    """
+    P = np.asarray(points_C, dtype=float).reshape(-1, 3) if np.size(points_C) else np.zeros((0, 3))
+    P = P[np.isfinite(P).all(axis=1)]
+    X = np.asarray(model_points_T, dtype=float).reshape(-1, 3) if np.size(model_points_T) else np.zeros((0, 3))
+    if len(P) < config.min_points:
+        return None, f"too few measured points: {len(P)} < min_points={config.min_points}"
+    if len(X) < config.min_points:
+        return None, f"too few model points: {len(X)} < min_points={config.min_points}"
+    # a line or a single point leaves a rotation unobservable: refuse rather than return an arbitrary one
+    sv = np.linalg.svd(P - P.mean(axis=0), compute_uv=False)
+    if sv[1] <= 1e-6 * max(sv[0], 1e-12):
+        return None, "degenerate measured points (all on one line or one point)"
+    normals = None
+    if config.variant == "point_to_plane":
+        if model_normals_T is None or np.shape(model_normals_T) != X.shape:
+            return None, "point_to_plane needs model normals of the model points' shape"
+        normals = np.asarray(model_normals_T, dtype=float)
+    return _Problem(P, X, normals, cKDTree(X), q0, r0, config), ""
+
+
+def _horn_pose(y: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Absolute pose (D_TC, r_CT_C) from model points y in {T} paired with p in {C}."""
+    D_CT, r = horn_absolute_orientation(y, p)
+    return D_CT.T, r
+
+
+def _plane_pose(D_TC: np.ndarray, r: np.ndarray, x: np.ndarray, y: np.ndarray, n: np.ndarray,
+                point_weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pose after one linearised point-to-plane step from (D_TC, r)."""
+    w, t = _plane_step(x, y, n, point_weight)
+    D_TC = Rotation.from_rotvec(w).as_matrix() @ D_TC
+    return D_TC, r - D_TC.T @ t  # x' = R x + t  <=>  D_TC' = R D_TC, r' = r - D_CT' t
+
+
+def _iterate(pb: _Problem) -> _LoopEnd:
+    """Fig. 6 boxes 3-7: pair, gate, solve until T_E or T_m."""
+    cfg, plane = pb.config, pb.normals_T is not None
+    D_TC, r = dcm(pb.q0), pb.r0.copy()
+    best = None  # (mean error, points, pairs) of the last accepted point-to-plane pose (the guard)
+    prev_e, m = np.inf, 0
+    for m in range(1, cfg.max_iterations + 1):
+        x = (pb.P - r) @ D_TC.T  # measured points in {T}: x = D_TC (p - r)
+        d, idx = pb.tree.query(x, distance_upper_bound=cfg.max_distance)
+        keep = _select(d, cfg)
+        if keep.size < cfg.min_points:
+            return _LoopEnd(D_TC, r, m, False, f"too few pairs within the gate: {keep.size} < {cfg.min_points}",
+                            failed=True, n_used=keep.size)
+        e = float(d[keep].mean())
+        if abs(prev_e - e) <= cfg.tolerance:
+            return _LoopEnd(D_TC, r, m, True, "converged")
+        y = pb.X[idx[keep]]
+        if plane and best is not None and e > best[0] * (1.0 + 1e-3):
+            # the linearised step made things worse: one Horn step from the pairs of the pose before it
+            D_TC, r = _horn_pose(best[2], best[1])
+            prev_e, best = best[0], None
+            continue
+        if plane:
+            best = (e, pb.P[keep], y)
+            D_TC, r = _plane_pose(D_TC, r, x[keep], y, pb.normals_T[idx[keep]], cfg.point_weight)
+        else:
+            D_TC, r = _horn_pose(y, pb.P[keep])
+        prev_e = e
+    return _LoopEnd(D_TC, r, m, False, "max_iterations reached")
+
+
+def _finish(pb: _Problem, end: _LoopEnd) -> IcpResult:
+    """Check the final pose (finite, within the divergence guard, enough pairs) and score it."""
+    cfg, q0, r0, m, r = pb.config, pb.q0, pb.r0, end.iterations, end.r
+    q = quat(end.D_TC)
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(r))):
+        return _fail(q0, r0, "diverged: non-finite pose", m)
+    d, _ = pb.tree.query((pb.P - r) @ end.D_TC.T, distance_upper_bound=cfg.max_distance)
+    keep = _select(d, cfg)
+    rot = np.degrees(float((Rotation.from_quat(q0).inv() * Rotation.from_quat(q)).magnitude()))
+    shift = float(np.linalg.norm(r - r0))
+    if rot > cfg.max_rotation_deg or shift > cfg.max_translation:
+        return _fail(q0, r0, f"diverged: moved {rot:.1f} deg / {shift:.2f} m from the initial pose "
+                     f"(limits {cfg.max_rotation_deg} deg / {cfg.max_translation} m)", m, keep.size)
+    if keep.size < cfg.min_points:
+        return _fail(q0, r0, f"too few pairs at the final pose: {keep.size} < {cfg.min_points}", m, keep.size)
+    residual = float(np.sqrt(np.mean(d[keep] ** 2)))
+    return IcpResult(q, r, residual, m, int(keep.size), end.converged, True, end.reason)
+
+
 def icp(points_C: np.ndarray, model_points_T: np.ndarray, model_normals_T: np.ndarray | None,
         q_TC0: np.ndarray, r_CT_C0: np.ndarray, config: IcpConfig = IcpConfig()) -> IcpResult:
     """Register measured points onto the model, from an initial pose.
@@ -216,67 +339,10 @@ def icp(points_C: np.ndarray, model_points_T: np.ndarray, model_normals_T: np.nd
     """
     q0 = np.asarray(q_TC0, dtype=float)
     r0 = np.asarray(r_CT_C0, dtype=float)
-    P = np.asarray(points_C, dtype=float).reshape(-1, 3) if np.size(points_C) else np.zeros((0, 3))
-    P = P[np.isfinite(P).all(axis=1)]
-    X = np.asarray(model_points_T, dtype=float).reshape(-1, 3) if np.size(model_points_T) else np.zeros((0, 3))
-    if len(P) < config.min_points:
-        return _fail(q0, r0, f"too few measured points: {len(P)} < min_points={config.min_points}")
-    if len(X) < config.min_points:
-        return _fail(q0, r0, f"too few model points: {len(X)} < min_points={config.min_points}")
-    sv = np.linalg.svd(P - P.mean(axis=0), compute_uv=False)
-    if sv[1] <= 1e-6 * max(sv[0], 1e-12):
-        return _fail(q0, r0, "degenerate measured points (all on one line or one point)")
-    plane = config.variant == "point_to_plane"
-    if plane:
-        if model_normals_T is None or np.shape(model_normals_T) != X.shape:
-            return _fail(q0, r0, "point_to_plane needs model normals of the model points' shape")
-        Nrm = np.asarray(model_normals_T, dtype=float)
-
-    tree = cKDTree(X)
-    D_TC, r = dcm(q0), r0.copy()
-    best = None  # (mean error, D_TC, r, pairs) of the best pose seen (point-to-plane guard)
-    prev_e, converged, reason, m = np.inf, False, "max_iterations reached", 0
-    for m in range(1, config.max_iterations + 1):
-        x = (P - r) @ D_TC.T  # measured points in {T}: x = D_TC (p - r)
-        d, idx = tree.query(x, distance_upper_bound=config.max_distance)
-        keep = _select(d, config)
-        if keep.size < config.min_points:
-            return _fail(q0, r0, f"too few pairs within the gate: {keep.size} < {config.min_points}", m, keep.size)
-        e = float(d[keep].mean())
-        if abs(prev_e - e) <= config.tolerance:
-            converged, reason = True, "converged"
-            break
-        y = X[idx[keep]]
-        if plane and best is not None and e > best[0] * (1.0 + 1e-3):
-            # the linearised step made things worse: back to the best pose, one Horn step from its pairs
-            _, D_TC, r, (pb, yb) = best
-            D_CT, r = horn_absolute_orientation(yb, pb)
-            D_TC = D_CT.T
-            prev_e = best[0]
-            best = None
-            continue
-        if plane:
-            best = (e, D_TC, r, (P[keep], y))
-            w, t = _plane_step(x[keep], y, Nrm[idx[keep]], config.point_weight)
-            D_TC = Rotation.from_rotvec(w).as_matrix() @ D_TC
-            r = r - D_TC.T @ t  # x' = R x + t  <=>  D_TC' = R D_TC, r' = r - D_CT' t
-        else:
-            D_CT, r = horn_absolute_orientation(y, P[keep])
-            D_TC = D_CT.T
-        prev_e = e
-
-    q = quat(D_TC)
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(r))):
-        return _fail(q0, r0, "diverged: non-finite pose", m)
-    x = (P - r) @ D_TC.T
-    d, _ = tree.query(x, distance_upper_bound=config.max_distance)
-    keep = _select(d, config)
-    rot = np.degrees(float((Rotation.from_quat(q0).inv() * Rotation.from_quat(q)).magnitude()))
-    shift = float(np.linalg.norm(r - r0))
-    if rot > config.max_rotation_deg or shift > config.max_translation:
-        return _fail(q0, r0, f"diverged: moved {rot:.1f} deg / {shift:.2f} m from the initial pose "
-                     f"(limits {config.max_rotation_deg} deg / {config.max_translation} m)", m, keep.size)
-    if keep.size < config.min_points:
-        return _fail(q0, r0, f"too few pairs at the final pose: {keep.size} < {config.min_points}", m, keep.size)
-    residual = float(np.sqrt(np.mean(d[keep] ** 2)))
-    return IcpResult(q, r, residual, m, int(keep.size), converged, True, reason)
+    problem, reason = _prepare(points_C, model_points_T, model_normals_T, q0, r0, config)
+    if problem is None:
+        return _fail(q0, r0, reason)
+    end = _iterate(problem)
+    if end.failed:
+        return _fail(q0, r0, end.reason, end.iterations, end.n_used)
+    return _finish(problem, end)

@@ -35,106 +35,11 @@ import cv2
 import numpy as np
 
 from rpo.blocks.errors import ParameterError, PortError
+from rpo.blocks.estimator.stereo_config import StereoConfig  # re-exported: the stereo API in one import
 from rpo.blocks.estimator.stereo_roi import crop_slices
 from rpo.blocks.estimator.subpixel import refine_disparity
 
 __all__ = ["StereoConfig", "StereoResult", "stereo_points", "disparity_map", "reproject"]
-
-PREFILTERS = ("xsobel", "log", "normalized")
-
-
-@dataclass(frozen=True)
-class StereoConfig:
-    """Parameters of :func:`stereo_points` (defaults: the measured best trade-off).
-
-    Parameters
-    ----------
-    window : int
-        SAD window side 2 N1 + 1 = 2 N2 + 1 [px], odd, 5..51 (paper: 17, eq. 1).
-    num_disparities : int
-        Disparity search range [px], a positive multiple of 16.
-    min_disparity : int
-        Smallest disparity searched [px].
-    prefilter : str
-        ``"xsobel"`` (StereoBM's x-Sobel), ``"log"`` (the paper's LoG, applied
-        here, then BM's normalised response is off) or ``"normalized"`` (BM's
-        local normalisation of the raw image).
-    log_sigma : float
-        LoG Gaussian sigma [px] (``prefilter="log"``).
-    log_gain : float
-        LoG output gain around grey 128; too strong saturates uint8 and hurts.
-    prefilter_cap : int
-        StereoBM pre-filter clip, 1..63.
-    texture_threshold : int
-        StereoBM texture threshold (sum of |pre-filtered| in the window).
-    uniqueness_ratio : int
-        StereoBM uniqueness ratio [%]: the SAD minimum must beat every other
-        disparity (beyond +-1 px) by this margin: a sharp-minimum mask.
-    lr_max_diff : float
-        Left-right consistency tolerance [px]; negative disables the check.
-    median_ksize : int
-        Median filter size on the disparity map, 0 (off), 3 or 5.
-    log_energy_min : float
-        Minimum mean |LoG| of the left image over the window [grey levels];
-        0 disables (texture mask beyond OpenCV).
-    dark_threshold : int
-        Dark-sky gate: left pixels darker than this grey level are dropped.
-    z_min, z_max : float
-        Depth gate along the boresight z_K [m] (3-D position thresholding).
-    thin_fraction : float
-        Fraction of valid points kept (paper: 1/30), in (0, 1].
-    max_points : int
-        Point budget after thinning (0: no cap).
-    seed : int
-        Seed of the random thinning (reproducible).
-    subpixel_refine : bool
-        Refine BM's disparities to the continuous window-SSD minimum.
-    subpixel_sigma : float
-        Gaussian pre-smoothing of that refinement [px], >= 0.
-    """
-
-    window: int = 17
-    num_disparities: int = 48
-    min_disparity: int = 0
-    prefilter: str = "xsobel"
-    log_sigma: float = 0.7
-    log_gain: float = 0.5
-    prefilter_cap: int = 31
-    texture_threshold: int = 10
-    uniqueness_ratio: int = 10
-    lr_max_diff: float = 1.0
-    median_ksize: int = 5
-    log_energy_min: float = 0.0
-    dark_threshold: int = 8
-    z_min: float = 1.0
-    z_max: float = 60.0
-    thin_fraction: float = 1.0 / 30.0
-    max_points: int = 2000
-    seed: int = 0
-    subpixel_refine: bool = True
-    subpixel_sigma: float = 1.0
-
-    def __post_init__(self) -> None:
-        problems = []
-        if self.window % 2 != 1 or not 5 <= self.window <= 51:
-            problems.append(f"window={self.window} (odd, 5..51)")
-        if self.num_disparities <= 0 or self.num_disparities % 16:
-            problems.append(f"num_disparities={self.num_disparities} (positive multiple of 16)")
-        if self.prefilter not in PREFILTERS:
-            problems.append(f"prefilter={self.prefilter!r} (one of {PREFILTERS})")
-        if not 1 <= self.prefilter_cap <= 63:
-            problems.append(f"prefilter_cap={self.prefilter_cap} (1..63)")
-        if self.median_ksize not in (0, 3, 5):
-            problems.append(f"median_ksize={self.median_ksize} (0, 3 or 5)")
-        if not 0.0 < self.z_min < self.z_max:
-            problems.append(f"z_min={self.z_min}, z_max={self.z_max} (0 < z_min < z_max)")
-        if not 0.0 < self.thin_fraction <= 1.0:
-            problems.append(f"thin_fraction={self.thin_fraction} (in (0, 1])")
-        if self.max_points < 0 or self.log_sigma <= 0 or self.uniqueness_ratio < 0 or self.subpixel_sigma < 0:
-            problems.append("max_points, log_sigma, uniqueness_ratio, subpixel_sigma must be non-negative"
-                            " (log_sigma > 0)")
-        if problems:
-            raise ParameterError("StereoConfig: " + "; ".join(problems))
 
 
 @dataclass(frozen=True)
@@ -318,6 +223,73 @@ def _empty(shape: tuple[int, int]) -> StereoResult:
                         np.zeros(shape, bool), 0)
 
 
+def _checked_pair(left: Any, right: Any, rig: Any, config: StereoConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Both images checked against the rig, and big enough for the matcher."""
+    left = check_image("img_left", left, rig)
+    right = check_image("img_right", right, rig)
+    shape = left.shape
+    if shape[1] < config.num_disparities + config.window + 2 or shape[0] < config.window + 2:
+        raise ParameterError(f"stereo: image {shape[1]}x{shape[0]} px too small for window {config.window} "
+                             f"and {config.num_disparities} disparities")
+    return left, right
+
+
+def _coarse_disparity(left: np.ndarray, right: np.ndarray, config: StereoConfig, roi: Any) -> np.ndarray | None:
+    """Unrefined disparity of the whole pair, or of the ROI only (0 outside it).
+
+    Returns None when the ROI lies outside the image.
+    """
+    if roi is None:
+        return disparity_map(left, right, config, refine=False)
+    sl = crop_slices(roi, config, left.shape)
+    if sl is None:
+        return None
+    rows, cols, (v0, v1), (u0, u1) = sl
+    crop = disparity_map(left[rows, cols], right[rows, cols], config, refine=False)
+    disp = np.zeros(left.shape, np.float32)
+    disp[v0:v1, u0:u1] = crop[v0 - rows.start:v1 - rows.start, u0 - cols.start:u1 - cols.start]
+    return disp
+
+
+def _depth_gated(disp: np.ndarray, rig: Any, config: StereoConfig) -> tuple[np.ndarray, ...]:
+    """Matched pixels inside the depth gate: ``u, v, p_K, valid``.
+
+    Zeroes ``disp`` (in place) outside the gate, so that the returned map and
+    the valid mask agree.
+    """
+    v, u = np.nonzero(disp > 0)
+    d = disp[v, u].astype(float)
+    p_K = reproject(u.astype(float), v.astype(float), d, rig)
+    gate = (p_K[:, 2] >= config.z_min) & (p_K[:, 2] <= config.z_max)
+    u, v, p_K = u[gate], v[gate], p_K[gate]
+    valid = np.zeros(disp.shape, bool)
+    valid[v, u] = True
+    disp[~valid] = 0.0
+    return u, v, p_K, valid
+
+
+def _thinned(u: np.ndarray, v: np.ndarray, p_K: np.ndarray, config: StereoConfig) -> tuple[np.ndarray, ...]:
+    """A seeded random ``thin_fraction`` of the points, capped at ``max_points``, in pixel order."""
+    n_valid = int(u.size)
+    n_keep = int(np.ceil(n_valid * config.thin_fraction))
+    if config.max_points:
+        n_keep = min(n_keep, config.max_points)
+    if n_keep < n_valid:
+        # sorted: the points keep the raster order of the pixels whatever the draw
+        idx = np.sort(np.random.default_rng(config.seed).choice(n_valid, n_keep, replace=False))
+        u, v, p_K = u[idx], v[idx], p_K[idx]
+    return u, v, p_K
+
+
+def _refined(left: np.ndarray, right: np.ndarray, disp: np.ndarray, pixels: tuple[np.ndarray, np.ndarray],
+             rig: Any, config: StereoConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Sub-pixel disparity at the kept ``pixels = (v, u)`` and their points in {K}."""
+    v, u = pixels
+    disp = refine_disparity(left, right, disp, config.window, config.subpixel_sigma,
+                            dark=config.dark_threshold, pixels=(v, u))
+    return disp, reproject(u.astype(float), v.astype(float), disp[v, u].astype(float), rig)
+
+
 def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoConfig = StereoConfig(),
                   roi: Any = None) -> StereoResult:
     """Measured 3-D points of the target surface from a stereo pair.
@@ -327,7 +299,7 @@ def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoC
     left, right : (H, W) uint8 ndarray
         Rectified 8-bit grey images of the left (reference) and right camera.
     rig : StereoRig
-        Rig geometry (``rpo.renderer.camera.StereoRig``): width, height, fx, fy,
+        Rig geometry (``rpo.blocks.scene.StereoRig``): width, height, fx, fy,
         cx, cy [px], baseline [m], D_KC (3, 3).
     config : StereoConfig
         Matching, filtering and thinning parameters.
@@ -350,44 +322,16 @@ def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoC
     ----------
     Terui, §2.3, eqs. (1)-(3); Fig. 5.
     """
-    left = check_image("img_left", left, rig)
-    right = check_image("img_right", right, rig)
-    shape = left.shape
-    if shape[1] < config.num_disparities + config.window + 2 or shape[0] < config.window + 2:
-        raise ParameterError(f"stereo: image {shape[1]}x{shape[0]} px too small for window {config.window} "
-                             f"and {config.num_disparities} disparities")
+    left, right = _checked_pair(left, right, rig, config)
     # the sub-pixel refinement runs after the thinning, on the kept pixels only
-    if roi is None:
-        disp = disparity_map(left, right, config, refine=False)
-    else:
-        sl = crop_slices(roi, config, shape)
-        if sl is None:
-            return _empty(shape)
-        rows, cols, (v0, v1), (u0, u1) = sl
-        crop = disparity_map(left[rows, cols], right[rows, cols], config, refine=False)
-        disp = np.zeros(shape, np.float32)
-        disp[v0:v1, u0:u1] = crop[v0 - rows.start:v1 - rows.start, u0 - cols.start:u1 - cols.start]
-
-    v, u = np.nonzero(disp > 0)
-    d = disp[v, u].astype(float)
-    p_K = reproject(u.astype(float), v.astype(float), d, rig)
-    gate = (p_K[:, 2] >= config.z_min) & (p_K[:, 2] <= config.z_max)
-    u, v, p_K = u[gate], v[gate], p_K[gate]
-    valid = np.zeros(shape, bool)
-    valid[v, u] = True
-    disp[~valid] = 0.0
+    disp = _coarse_disparity(left, right, config, roi)
+    if disp is None:
+        return _empty(left.shape)
+    u, v, p_K, valid = _depth_gated(disp, rig, config)
     n_valid = int(u.size)
-
-    n_keep = int(np.ceil(n_valid * config.thin_fraction))
-    if config.max_points:
-        n_keep = min(n_keep, config.max_points)
-    if n_keep < n_valid:
-        idx = np.sort(np.random.default_rng(config.seed).choice(n_valid, n_keep, replace=False))
-        u, v, p_K = u[idx], v[idx], p_K[idx]
+    u, v, p_K = _thinned(u, v, p_K, config)
     if config.subpixel_refine and u.size:
-        disp = refine_disparity(left, right, disp, config.window, config.subpixel_sigma,
-                                dark=config.dark_threshold, pixels=(v, u))
-        p_K = reproject(u.astype(float), v.astype(float), disp[v, u].astype(float), rig)
+        disp, p_K = _refined(left, right, disp, (v, u), rig, config)
     points_C = p_K @ np.asarray(rig.D_KC, dtype=float)  # row form of v_C = D_KC.T v_K
     pixels = np.column_stack((u, v)).astype(float)
     return StereoResult(points_C, pixels, disp, valid, n_valid)
