@@ -19,6 +19,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from rpo.systems.cli import ensure_fmus_built  # noqa: E402
 from rpo.systems.library import SYSTEMS  # noqa: E402
+from rpo.systems.master.options import RunOptions  # noqa: E402
 from rpo.systems.master.run import simulate_system  # noqa: E402
 from rpo.systems.ssp import read_system  # noqa: E402
 
@@ -26,7 +27,7 @@ from rpo.systems.ssp import read_system  # noqa: E402
 def run(name: str, stop: float):
     structure = read_system(SYSTEMS / f"{name}.ssd")
     ensure_fmus_built(structure)
-    return simulate_system(structure, stop, output_interval=1.0)
+    return simulate_system(structure, RunOptions(stop_time=stop, output_interval=1.0))
 
 
 def main() -> None:

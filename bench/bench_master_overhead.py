@@ -24,6 +24,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from rpo.blocks.dynamics.block import DynamicsBlock
 from rpo.fmus.build import FMU_DIR, build_fmu
+from rpo.systems.master.options import RunOptions
 from rpo.systems.master.run import simulate_system
 from rpo.systems.structure import SystemStructure
 
@@ -65,7 +66,7 @@ def through_master(fmu: Path, stop: float) -> float:
     s = SystemStructure("bench", base_step=H)
     s.add("dynamics", fmu, H)
     t0 = time.perf_counter()
-    simulate_system(s, stop, output_interval=1.0)
+    simulate_system(s, RunOptions(stop_time=stop, output_interval=1.0))
     return time.perf_counter() - t0
 
 

@@ -62,6 +62,7 @@ def plain_loop() -> dict:
 def fmu_loop(build_dir: Path) -> dict | None:
     """The same loop through the FMUs in the project's master; None if it is absent."""
     try:
+        from rpo.systems.master.options import RunOptions
         from rpo.systems.master.run import simulate_system
         from rpo.systems.structure import SystemStructure
     except ImportError:
@@ -80,7 +81,8 @@ def fmu_loop(build_dir: Path) -> dict | None:
         s.connect(f"dynamics.{name}", f"controller.{name}")
     for name in ("F_C", "T_C"):
         s.connect(f"controller.{name}", f"dynamics.{name}")
-    res = simulate_system(s, T_END, record=["dynamics.r_TC_H", "controller.theta_LOS", "controller.r_e_C"])
+    res = simulate_system(s, RunOptions(stop_time=T_END, record=["dynamics.r_TC_H", "controller.theta_LOS",
+                                                          "controller.r_e_C"]))
     smp = res.samples
     r_H = np.column_stack([smp[f"dynamics.r_TC_H[{i}]"] for i in (1, 2, 3)])
     r_e = np.column_stack([smp[f"controller.r_e_C[{i}]"] for i in (1, 2, 3)])

@@ -16,6 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
+from rpo.systems.master.options import RunOptions
 from rpo.systems.master.run import simulate_system
 from rpo.systems.structure import SystemStructure
 
@@ -24,7 +25,7 @@ def one_step(fmu: Path, params: dict, dt: float, outputs: Sequence[str]) -> np.n
     """Outputs (vector base names, concatenated) of ``fmu`` after one step of ``dt``."""
     s = SystemStructure("linearize", base_step=dt)
     s.add("m", fmu, dt, **params)
-    row = simulate_system(s, dt, record=[f"m.{name}" for name in outputs]).samples[-1]
+    row = simulate_system(s, RunOptions(stop_time=dt, record=[f"m.{name}" for name in outputs])).samples[-1]
     return np.array([row[c] for c in row.dtype.names[1:]], dtype=float)
 
 

@@ -36,6 +36,7 @@ def init_error():
     terminates and frees it) and returns the FmuStepError text, or "" if it ran.
     """
     from rpo.systems.errors import FmuStepError
+    from rpo.systems.master.options import RunOptions
     from rpo.systems.master.run import simulate_system
     from rpo.systems.structure import SystemStructure
 
@@ -43,7 +44,7 @@ def init_error():
         s = SystemStructure("init_error", base_step=0.1)
         s.add("fmu", fmu, 0.1, **params)
         try:
-            simulate_system(s, 0.1)
+            simulate_system(s, RunOptions(stop_time=0.1))
         except FmuStepError as exc:
             return str(exc)
         return ""

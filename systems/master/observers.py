@@ -1,8 +1,9 @@
 """Observers watch a run; they never change it (libcosim's observer concept).
 
 The master calls ``on_start(columns, t0, t_stop)`` once, ``on_sample(t, row)``
-at every output interval, ``on_step(component, t_end, slave)`` after each
-component step (to read values that are not recorded, e.g. image strings),
+at every output interval, ``on_step(component, t_end, view)`` after each
+component step (to read values that are not recorded, e.g. image strings,
+through a read-only :class:`SlaveView`),
 ``on_progress(t)`` now and then, and ``on_finish(ok, message)`` exactly once,
 also when the run fails, so what was recorded before a failure is on disk.
 """
@@ -10,9 +11,61 @@ also when the run fails, so what was recorded before a failure is on disk.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
+
+
+class _Readable(Protocol):
+    name: str
+    variables: dict
+
+    def vr(self, name: str) -> int: ...
+
+    def type_of(self, name: str) -> str: ...
+
+    def get_typed(self, kind: str, vrs: list[int]) -> list[Any]: ...
+
+
+class SlaveView:
+    """Read-only access to one component's variables, by FMI variable name.
+
+    Observers get this instead of the live slave: they can look, not step,
+    set or terminate. Strings come back as ``str``.
+    """
+
+    __slots__ = ("_slave",)
+
+    def __init__(self, slave: _Readable) -> None:
+        self._slave = slave
+
+    @property
+    def name(self) -> str:
+        """Instance name of the component."""
+        return self._slave.name
+
+    def get(self, *names: str) -> list[Any]:
+        """Current values of ``names``, in that order (one read per FMI type).
+
+        Raises
+        ------
+        KeyError
+            A name that is not a variable of this component.
+        """
+        slave, out = self._slave, [None] * len(names)
+        unknown = [n for n in names if n not in slave.variables]
+        if unknown:
+            raise KeyError(f"{slave.name}: no variable {unknown[0]!r}")
+        by_type: dict[str, list[int]] = {}
+        for i, n in enumerate(names):
+            by_type.setdefault(slave.type_of(n), []).append(i)
+        for kind, idx in by_type.items():
+            for i, v in zip(idx, slave.get_typed(kind, [slave.vr(names[i]) for i in idx])):
+                out[i] = v.decode() if isinstance(v, bytes) else v
+        return out
+
+    def __getitem__(self, name: str) -> Any:
+        return self.get(name)[0]
 
 
 class Observer:
@@ -22,7 +75,7 @@ class Observer:
 
     def on_sample(self, t: float, row: list[Any]) -> None: ...
 
-    def on_step(self, component: str, t_end: float, slave: Any) -> None: ...
+    def on_step(self, component: str, t_end: float, view: SlaveView) -> None: ...
 
     def on_progress(self, t: float) -> None: ...
 

@@ -1,4 +1,12 @@
-"""Run a system: the fixed-step multi-rate master loop.
+"""Run a system: the execution of the fixed-step multi-rate master.
+
+The parts, after libcosim: this module is the *execution* (it owns the
+slaves, the run's time grid, recording, CPU accounting, the progress rate);
+the stepping rules are the *algorithm* (:mod:`~rpo.systems.master.algorithm`);
+observers watch through read-only views (:mod:`~rpo.systems.master.observers`);
+manipulators edit what crosses the connections
+(:mod:`~rpo.systems.master.manipulators`). :func:`execute` runs FMUs
+(:func:`simulate_system`) or plain blocks (:mod:`~rpo.systems.master.inprocess`).
 
 Semantics (see :mod:`rpo.systems.master.scheduler` for the ordering rules):
 
@@ -18,7 +26,8 @@ Semantics (see :mod:`rpo.systems.master.scheduler` for the ordering rules):
 
 A value produced by a step ``[t, t+h]`` is therefore visible to a component
 later in the Gauss-Seidel order at the same tick ``t``, and to any component
-from its next own tick after that (Jacobi: from the next tick on).
+from its next own tick after that (Jacobi: from the next tick on;
+``end-of-step``: from the tick where the producing step ends).
 """
 
 from __future__ import annotations
@@ -26,26 +35,23 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, ContextManager, Iterable, Sequence
 
 import numpy as np
 
 from rpo.systems.errors import SystemStructureError
+from rpo.systems.master.algorithm import ALGORITHMS, FixedStepAlgorithm
 from rpo.systems.master.connections import TYPES, Transfers
-from rpo.systems.master.observers import CsvWriter, MemoryRecorder, Observer, ProgressBar
+from rpo.systems.master.manipulators import Manipulator
+from rpo.systems.master.observers import CsvWriter, MemoryRecorder, Observer, ProgressBar, SlaveView
+from rpo.systems.master.options import RunOptions
 from rpo.systems.master.scheduler import gauss_seidel_order, tick_count
 from rpo.systems.master.slaves import Slave, open_slaves
 from rpo.systems.structure import SystemStructure, vector_elements
 
-ALGORITHMS = ("gauss-seidel", "jacobi")
+__all__ = ["ALGORITHMS", "RunResult", "simulate_system", "execute"]
 
-
-class Manipulator:
-    """Edits what crosses the connections (fault injection); base keeps everything."""
-
-    def keep_publish(self, component: str, t_start: float, t_end: float) -> bool:
-        """False drops the outputs ``component`` produced by its step ``[t_start, t_end]``."""
-        return True
+PROGRESS_TICKS = 10  # observers hear on_progress every this many ticks
 
 
 @dataclass
@@ -64,27 +70,22 @@ class RunResult:
         return self.sim_time / self.wall_time if self.wall_time > 0 else float("inf")
 
 
-def simulate_system(structure: SystemStructure, stop_time: float | None = None, *,
-                    output_interval: float | None = None, record: Sequence[str] | None = None,
-                    algorithm: str = "gauss-seidel", out_dir: str | Path | None = None,
-                    progress: bool = False, observers: Iterable[Observer] = (),
-                    manipulators: Iterable[Manipulator] = ()) -> RunResult:
-    """Run ``structure`` from its start time to ``stop_time``.
+def simulate_system(structure: SystemStructure, options: RunOptions = RunOptions()) -> RunResult:
+    """Run ``structure`` from its start time to ``options.stop_time``.
 
     Parameters
     ----------
-    stop_time : float, optional
-        End of the run [s]; default the system's ``stopTime``.
-    output_interval : float, optional
-        Recording interval [s], a multiple of the base step (default: base step).
-    record : sequence of str, optional
-        ``"component.variable"`` names (vector base names expand); default:
-        every non-String output.
-    algorithm : {"gauss-seidel", "jacobi"}
-    out_dir : path, optional
-        Where ``results.csv`` is streamed while the run goes.
-    progress : bool
-        Show a progress bar on the terminal.
+    structure : SystemStructure
+        The system (FMUs, connections, parameters).
+    options : RunOptions
+        Stop time, recording, algorithm, output folder, observers,
+        manipulators (defaults: the system's stop time, every non-String
+        output at every base step, Gauss-Seidel).
+
+    Returns
+    -------
+    RunResult
+        Samples, wall and simulated time, steps and CPU time per component.
 
     Raises
     ------
@@ -94,59 +95,58 @@ def simulate_system(structure: SystemStructure, stop_time: float | None = None, 
         An FMU failed; the samples up to that time are already on disk.
     """
     structure.validate()
-    stop = structure.stop_time if stop_time is None else stop_time
-    if stop is None:
-        raise SystemStructureError("no stop time given and none in the system file", structure.name)
-    if algorithm not in ALGORITHMS:
-        raise SystemStructureError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}", structure.name)
-    h0, t0 = structure.base_step, structure.start_time
-    n_ticks = _grid(t0, stop, h0, structure.name)
-    k_out = _grid(0.0, output_interval, h0, "output interval") if output_interval else 1
-    decimation = {c.name: structure.decimation(c) for c in structure.components}
+    return execute(structure, open_slaves, options)
 
+
+def execute(system: Any, open_all: Callable[[list], ContextManager[dict[str, Any]]],
+            options: RunOptions = RunOptions()) -> RunResult:
+    """Run an already validated system on the slaves that ``open_all`` opens.
+
+    Parameters
+    ----------
+    system : SystemStructure or alike
+        ``name``, ``components`` (each with ``name``), ``connections``,
+        ``base_step``, ``start_time``, ``stop_time``, ``initialization_order``
+        and ``decimation(component)``.
+    open_all : callable
+        ``open_all(system.components)``: a context manager giving the slaves
+        by name (:func:`~rpo.systems.master.slaves.open_slaves` for FMUs) and
+        closing them on exit.
+    options : RunOptions
+        As for :func:`simulate_system`.
+    """
+    stop = system.stop_time if options.stop_time is None else options.stop_time
+    if stop is None:
+        raise SystemStructureError("no stop time given and none in the system file", system.name)
+    if options.algorithm not in ALGORITHMS:
+        raise SystemStructureError(f"algorithm must be one of {ALGORITHMS}, got {options.algorithm!r}", system.name)
+    h0, t0 = system.base_step, system.start_time
+    n_ticks = _grid(t0, stop, h0, system.name)
+    k_out = _grid(0.0, options.output_interval, h0, "output interval") if options.output_interval else 1
+    decimation = {c.name: system.decimation(c) for c in system.components}
     memory = MemoryRecorder()
-    csv_path = Path(out_dir) / "results.csv" if out_dir is not None else None
-    watchers = [memory, *observers] + ([CsvWriter(csv_path)] if csv_path else []) + ([ProgressBar(structure.name)] if progress else [])
-    manipulators = list(manipulators)
-    step_watchers = [w for w in watchers if type(w).on_step is not Observer.on_step]
+    csv_path = Path(options.out_dir) / "results.csv" if options.out_dir is not None else None
+    watchers = [memory, *options.observers] + ([CsvWriter(csv_path)] if csv_path else []) \
+        + ([ProgressBar(system.name)] if options.progress else [])
     wall0 = time.perf_counter()
-    with open_slaves(structure.components) as slaves:
-        transfers = Transfers(slaves, structure.connections)
-        order = gauss_seidel_order([c.name for c in structure.components], transfers.sources_of())
-        recorder = _Recording(slaves, record)
+    with open_all(system.components) as slaves:
+        transfers = Transfers(slaves, system.connections)
+        order = gauss_seidel_order([c.name for c in system.components], transfers.sources_of())
+        algorithm = FixedStepAlgorithm(order, decimation, t0, h0, n_ticks, options.algorithm)
+        recorder = _Recording(slaves, options.record)
+        hooks = _Hooks(slaves, watchers, options.manipulators)
         cpu = {name: 0.0 for name in slaves}
-        schedule = [(name, decimation[name]) for name in order]
-        fed = {name for name in slaves if transfers.routes.get(name)}
         for w in watchers:
             w.on_start(recorder.columns, t0, t0 + n_ticks * h0)
         ok, message = False, ""
         try:
-            _initialize(slaves, structure.initialization_order or order, transfers, t0)
+            _initialize(slaves, system.initialization_order or order, transfers, t0)
             for n in range(n_ticks):
-                t = t0 + n * h0
+                t = algorithm.time(n)
                 if n % k_out == 0:
                     _sample(watchers, t, recorder.read())
-                pending = []
-                for name, k in schedule:
-                    if n % k:
-                        continue
-                    c0 = time.perf_counter()
-                    h = min(k, n_ticks - n) * h0
-                    if name in fed:
-                        transfers.feed(name)
-                    slaves[name].do_step(t, h)
-                    values = transfers.read_outputs(name)
-                    for w in step_watchers:
-                        w.on_step(name, t + h, slaves[name])
-                    if not manipulators or all(m.keep_publish(name, t, t + h) for m in manipulators):
-                        if algorithm == "jacobi":
-                            pending.append((name, values))
-                        else:
-                            transfers.publish(name, values)
-                    cpu[name] += time.perf_counter() - c0
-                for name, values in pending:
-                    transfers.publish(name, values)
-                if n % 10 == 0:
+                algorithm.tick(n, slaves, transfers, hooks, cpu)
+                if n % PROGRESS_TICKS == 0:
                     for w in watchers:
                         w.on_progress(t)
             _sample(watchers, t0 + n_ticks * h0, recorder.read())
@@ -161,6 +161,24 @@ def simulate_system(structure: SystemStructure, stop_time: float | None = None, 
                 w.on_finish(ok, message)
         steps = {name: s.steps for name, s in slaves.items()}
     return RunResult(memory.result(), csv_path, time.perf_counter() - wall0, n_ticks * h0, steps, cpu)
+
+
+class _Hooks:
+    """Observers (through read-only views) and manipulators, as the algorithm calls them."""
+
+    def __init__(self, slaves: dict[str, Any], watchers: Sequence[Observer],
+                 manipulators: Iterable[Manipulator]) -> None:
+        # only observers that override on_step are called (it runs after every step)
+        self.step_watchers = [w for w in watchers if type(w).on_step is not Observer.on_step]
+        self.views = {name: SlaveView(s) for name, s in slaves.items()} if self.step_watchers else {}
+        self.manipulators = list(manipulators)
+
+    def observe(self, name: str, t_end: float) -> None:
+        for w in self.step_watchers:
+            w.on_step(name, t_end, self.views[name])
+
+    def keep(self, name: str, t_start: float, t_end: float) -> bool:
+        return not self.manipulators or all(m.keep_publish(name, t_start, t_end) for m in self.manipulators)
 
 
 def _grid(start: float, stop: float, step: float, what: str) -> int:

@@ -64,6 +64,7 @@ def test_truth_loop_through_the_master_matches_plain_blocks(controller_fmu, fmu_
     master = pytest.importorskip("rpo.systems.master.run")
     from rpo.blocks.dynamics import DynamicsBlock
     from rpo.fmus.build import FMU_DIR, build_fmu
+    from rpo.systems.master.options import RunOptions
     from rpo.systems.structure import SystemStructure
 
     dyn_fmu = build_fmu(FMU_DIR / "rpo_dynamics_fmu.py", fmu_dir)
@@ -75,7 +76,7 @@ def test_truth_loop_through_the_master_matches_plain_blocks(controller_fmu, fmu_
         s.connect(f"dynamics.{name}", f"controller.{name}")
     for name in ("F_C", "T_C"):
         s.connect(f"controller.{name}", f"dynamics.{name}")
-    res = master.simulate_system(s, 60.0, record=["dynamics.r_TC_H", "controller.F_C"])
+    res = master.simulate_system(s, RunOptions(stop_time=60.0, record=["dynamics.r_TC_H", "controller.F_C"]))
     r_fmu = np.column_stack([res.samples[f"dynamics.r_TC_H[{i}]"] for i in (1, 2, 3)])
     # the same loop in plain Python (Gauss-Seidel: dynamics first)
     dyn, ctl = DynamicsBlock({"r_TC_H0": r0}), ControllerBlock()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rpo.systems.master.options import RunOptions
 from rpo.systems.master.run import simulate_system
 from rpo.systems.structure import SystemStructure
 
@@ -22,8 +23,8 @@ def test_corrupt_image_strings_are_flagged_and_coasted(shipped, ramp_fmu, text):
     s.connect("source.label_out", "estimator.img_left")
     s.connect("source.label_out", "estimator.img_right")
     s.connect("source.n_steps", "estimator.frame_count")
-    r = simulate_system(s, 3.0, record=["estimator.meas_reliable", "estimator.est_valid",
-                                        "estimator.images_processed", "estimator.r_CT_C_est"])
+    r = simulate_system(s, RunOptions(stop_time=3.0, record=["estimator.meas_reliable", "estimator.est_valid",
+                                                          "estimator.images_processed", "estimator.r_CT_C_est"]))
     out = r.samples
     assert out["estimator.images_processed"][-1] >= 5          # every bad pair was looked at ...
     assert np.all(out["estimator.meas_reliable"] == 0.0)        # ... and classified unreliable

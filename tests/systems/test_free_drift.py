@@ -8,6 +8,7 @@ import sys
 import numpy as np
 import pytest
 
+from rpo.systems.master.options import RunOptions
 from rpo.systems.master.run import simulate_system
 from rpo.systems.ssp import write_ssd
 
@@ -22,7 +23,7 @@ def test_free_drift_agrees_with_libcosim(shipped, tmp_path):
     structure = shipped("free_drift")
     write_ssd(structure, tmp_path / "SystemStructure.ssd")
     theirs = run_libcosim(tmp_path / "SystemStructure.ssd", 100.0, structure.base_step, RECORD)
-    ours = simulate_system(structure, 100.0, record=RECORD).samples
+    ours = simulate_system(structure, RunOptions(stop_time=100.0, record=RECORD)).samples
     # one FMU, no connections: the same doSteps in both masters, so round-off only
     for name in RECORD:
         np.testing.assert_allclose(theirs[name], ours[name][1:], rtol=0, atol=1e-9)

@@ -12,7 +12,9 @@ import pytest
 from fmpy.util import read_csv
 
 from rpo.systems.errors import FmuStepError, SystemStructureError
-from rpo.systems.master.run import Manipulator, simulate_system
+from rpo.systems.master.manipulators import Blackout, Manipulator, RandomDrops
+from rpo.systems.master.options import RunOptions
+from rpo.systems.master.run import simulate_system
 from rpo.systems.master.scheduler import gauss_seidel_order
 from rpo.systems.structure import SystemStructure
 
@@ -33,7 +35,7 @@ def col(result, name):
 
 
 def test_step_counts_per_rate(ramp_fmu):
-    r = simulate_system(two_rate(ramp_fmu), 2.0)
+    r = simulate_system(two_rate(ramp_fmu), RunOptions(stop_time=2.0))
     assert r.steps == {"fast": 20, "slow": 4}
     # y = k * steps: the fast ramp reaches 20 at t = 2 s, the slow one 40
     np.testing.assert_allclose(col(r, "fast.y")[-1], 20.0)
@@ -41,7 +43,7 @@ def test_step_counts_per_rate(ramp_fmu):
 
 
 def test_slow_outputs_are_held_between_its_steps(ramp_fmu):
-    r = simulate_system(two_rate(ramp_fmu), 2.0)
+    r = simulate_system(two_rate(ramp_fmu), RunOptions(stop_time=2.0))
     t, slow = r.samples["time"], col(r, "slow.y")
     # the slow FMU's step [0.5 k, 0.5 (k+1)] is computed at tick 0.5 k and held until the next one
     for k in range(4):
@@ -50,7 +52,7 @@ def test_slow_outputs_are_held_between_its_steps(ramp_fmu):
 
 
 def test_gauss_seidel_passes_fresh_values_along_the_order(ramp_fmu):
-    r = simulate_system(two_rate(ramp_fmu), 1.0)
+    r = simulate_system(two_rate(ramp_fmu), RunOptions(stop_time=1.0))
     t = r.samples["time"]
     # fast is declared first: slow's step at tick 0.5 s sees fast.y produced in that very tick (= 6)
     assert col(r, "slow.x_out")[np.isclose(t, 0.6)][0] == 6.0
@@ -61,7 +63,7 @@ def test_gauss_seidel_passes_fresh_values_along_the_order(ramp_fmu):
 
 
 def test_jacobi_delays_every_edge_by_one_step(ramp_fmu):
-    r = simulate_system(two_rate(ramp_fmu), 1.0, algorithm="jacobi")
+    r = simulate_system(two_rate(ramp_fmu), RunOptions(stop_time=1.0, algorithm="jacobi"))
     t = r.samples["time"]
     # at tick 0.5 s slow reads fast.y as it was at the start of the tick (= 5, not 6)
     assert col(r, "slow.x_out")[np.isclose(t, 0.6)][0] == 5.0
@@ -81,14 +83,14 @@ def test_vectors_strings_and_integers_cross(ramp_fmu):
     s.add("b", ramp_fmu)
     s.connect("a.v_out", "b.v_in")
     s.connect("a.label_out", "b.label_in")
-    r = simulate_system(s, 0.3)
+    r = simulate_system(s, RunOptions(stop_time=0.3))
     np.testing.assert_array_equal(col(r, "b.v_out[1]")[-1], 1.5)
     np.testing.assert_array_equal(col(r, "b.v_out[2]")[-1], -2.5)
     assert col(r, "b.n_steps")[-1] == 3
 
 
 def test_results_stream_to_csv_readable_by_fmpy(ramp_fmu, tmp_path):
-    r = simulate_system(two_rate(ramp_fmu), 1.0, out_dir=tmp_path, output_interval=0.2)
+    r = simulate_system(two_rate(ramp_fmu), RunOptions(stop_time=1.0, out_dir=tmp_path, output_interval=0.2))
     data = read_csv(r.csv_path)
     np.testing.assert_allclose(data["time"], [0.0, 0.2, 0.4, 0.6, 0.8, 1.0])
     np.testing.assert_allclose(data["fast.y"], data["time"] * 10, atol=1e-9)
@@ -97,7 +99,7 @@ def test_results_stream_to_csv_readable_by_fmpy(ramp_fmu, tmp_path):
 def test_error_mid_run_names_component_time_status_and_keeps_results(ramp_fmu, tmp_path):
     s = two_rate(ramp_fmu, fail_at=1.0)
     with pytest.raises(FmuStepError) as info:
-        simulate_system(s, 3.0, out_dir=tmp_path)
+        simulate_system(s, RunOptions(stop_time=3.0, out_dir=tmp_path))
     err = info.value
     assert err.component == "slow" and err.t == pytest.approx(1.0) and err.status in ("discard", "error")
     assert "deliberate failure" in str(err) and "slow at t=1 s" in str(err)
@@ -109,7 +111,7 @@ def test_error_mid_run_names_component_time_status_and_keeps_results(ramp_fmu, t
 def test_bad_parameter_fails_at_initialisation_with_its_name(ramp_fmu):
     s = two_rate(ramp_fmu, mass=-1.0)
     with pytest.raises(FmuStepError, match=r"mass must be > 0, got -1.0"):
-        simulate_system(s, 1.0)
+        simulate_system(s, RunOptions(stop_time=1.0))
 
 
 def test_structure_errors_are_gathered(ramp_fmu, tmp_path):
@@ -134,7 +136,7 @@ def test_manipulator_drops_a_publish(ramp_fmu):
         def keep_publish(self, component, t_start, t_end):
             return not (component == "slow" and t_end < 0.6)
 
-    r = simulate_system(two_rate(ramp_fmu), 1.0, manipulators=[DropSlowFirst()])
+    r = simulate_system(two_rate(ramp_fmu), RunOptions(stop_time=1.0, manipulators=(DropSlowFirst(),)))
     t = r.samples["time"]
     # fast never saw slow's first output (10): it kept the initial 0 until slow's second step published 20
     x = col(r, "fast.x_out")
@@ -142,10 +144,8 @@ def test_manipulator_drops_a_publish(ramp_fmu):
 
 
 def test_blackout_and_random_drops(ramp_fmu):
-    from rpo.systems.faults import Blackout, RandomDrops
-
     blackout, drops = Blackout("slow", 0.5, 1.5), RandomDrops("fast", 0.5, seed=3)
-    r = simulate_system(two_rate(ramp_fmu), 2.0, manipulators=[blackout, drops])
+    r = simulate_system(two_rate(ramp_fmu), RunOptions(stop_time=2.0, manipulators=(blackout, drops)))
     assert blackout.dropped == [0.5, 1.0]  # slow's steps starting at 0.5 and 1.0 s
     assert 4 <= len(drops.dropped) <= 16   # ~half of fast's 20 steps (seeded)
     t, fast_x = r.samples["time"], col(r, "fast.x_out")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from rpo.systems.errors import SystemStructureError
+from rpo.systems.master.options import RunOptions
 from rpo.systems.master.run import simulate_system
 from rpo.systems.ssp import read_system, write_ssd, write_ssp
 from rpo.systems.structure import SystemStructure
@@ -49,8 +50,8 @@ def test_ssp_zip_runs_like_the_ssd(ramp_fmu, tmp_path):
     s = make(ramp_fmu)
     ssp = write_ssp(s, tmp_path / "two_rate.ssp")
     assert {"SystemStructure.ssd", "resources/RpoTestRamp.fmu"} <= set(zipfile.ZipFile(ssp).namelist())
-    a = simulate_system(s, 1.0).samples
-    b = simulate_system(read_system(ssp), 1.0).samples
+    a = simulate_system(s, RunOptions(stop_time=1.0)).samples
+    b = simulate_system(read_system(ssp), RunOptions(stop_time=1.0)).samples
     np.testing.assert_array_equal(a["fast.v_out[2]"], b["fast.v_out[2]"])
     np.testing.assert_array_equal(a["slow.y"], b["slow.y"])
 
@@ -63,7 +64,7 @@ def test_same_system_in_libcosim(ramp_fmu, tmp_path):
     s.add("a", ramp_fmu, 0.1, k=1.0)
     s.add("b", ramp_fmu, 0.5, k=10.0)
     write_ssd(s, tmp_path / "SystemStructure.ssd")
-    ours = simulate_system(s, 1.0).samples
+    ours = simulate_system(s, RunOptions(stop_time=1.0)).samples
     theirs = run_libcosim(tmp_path / "SystemStructure.ssd", 1.0, 0.1, ["a.y", "b.y"])
     # unconnected: identical ramps; libcosim shows a slow output at the end of its step
     np.testing.assert_allclose(theirs["a.y"], ours["a.y"][1:])
