@@ -10,17 +10,18 @@ Nothing here raises on bad data: an unusable pair gives a measurement with
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
 from rpo.blocks.errors import PortError
-from rpo.blocks.estimator.front_surface import FrontSurfaceModel
-from rpo.blocks.estimator.icp import IcpConfig
+from rpo.blocks.estimator.front_surface import FrontSurface, FrontSurfaceModel
+from rpo.blocks.estimator.icp import IcpConfig, IcpResult
 from rpo.blocks.estimator.registration import register
 from rpo.blocks.estimator.reliability import ReliabilityConfig, classify_icp
-from rpo.blocks.estimator.stereo import StereoConfig, stereo_points
+from rpo.blocks.estimator.stereo import StereoConfig, StereoResult, stereo_points
 from rpo.blocks.imagecodec import decode_image
 
 
@@ -122,6 +123,13 @@ class MeasurementPipeline:
         -------
         ImageMeasurement
             Never raises for bad images or failed matching.
+
+        Notes
+        -----
+        The stages :meth:`decode`, :meth:`front_surface`, :meth:`match` and
+        :meth:`register_points` run in that order; each one that completes
+        adds its wall time to ``timings_ms`` and the first that fails ends the
+        measurement with its reason.
         """
         q0, r0 = np.asarray(q_TC_pred, float), np.asarray(r_CT_C_pred, float)
         ms: dict[str, float] = {}
@@ -129,37 +137,94 @@ class MeasurementPipeline:
         def failed(reason: str, **kw: Any) -> ImageMeasurement:
             return ImageMeasurement(t_capture, False, reason, r0.copy(), q0.copy(), timings_ms=ms, **kw)
 
-        tic = time.perf_counter()
         try:
-            left, right = self.decode(img_left, img_right)
+            with _stopwatch(ms, "decode"):
+                left, right = self.decode(img_left, img_right)
         except PortError as exc:
             return failed(f"bad image: {exc}")
-        ms["decode"] = 1e3 * (time.perf_counter() - tic)
-
-        tic = time.perf_counter()
-        surf = self.front.visible(q0, r0, self.rig, self.n_model_points, seed=self.seed)
-        ms["front_surface"] = 1e3 * (time.perf_counter() - tic)
+        with _stopwatch(ms, "front_surface"):
+            surf = self.front_surface(q0, r0)
         if surf.n_points < self.icp_config.min_points:
             return failed(f"no model surface visible at the predicted pose ({surf.n_points} points)")
-
-        tic = time.perf_counter()
-        roi = surf.roi if self.use_roi else None
         try:
-            st = stereo_points(left, right, self.rig, self.stereo, roi=roi)
+            with _stopwatch(ms, "stereo"):
+                st = self.match(left, right, surf)
         except PortError as exc:
             return failed(f"bad image: {exc}")
-        ms["stereo"] = 1e3 * (time.perf_counter() - tic)
         counts = dict(n_points=st.n_points, n_model_points=surf.n_points)
         if st.n_points == 0:
             return failed("no stereo points (empty or untextured image)", **counts)
-
-        tic = time.perf_counter()
-        # two passes: the front surface of the predicted pose may show faces the target
-        # does not show at its true pose; the second pass matches the surface visible at
-        # the first pass's result (bench/bench_icp.py: worst case 0.74 m -> 0.2 m from 10 deg off)
-        res, _ = register(st.points_C, self.front, self.rig, q0, r0, self.icp_config, self.n_model_points,
-                          passes=2, first_front=surf)
-        ms["icp"] = 1e3 * (time.perf_counter() - tic)
+        with _stopwatch(ms, "icp"):
+            res = self.register_points(st.points_C, q0, r0, surf)
         verdict = classify_icp(res.ok, res.reason, res.n_used, res.residual, self.reliability)
         return ImageMeasurement(t_capture, verdict.reliable, verdict.reason, res.r_CT_C.copy(), res.q_TC.copy(),
                                 iterations=res.iterations, residual=float(res.residual), timings_ms=ms, **counts)
+
+    def front_surface(self, q_TC: np.ndarray, r_CT_C: np.ndarray) -> FrontSurface:
+        """Model points visible from the camera at a pose.
+
+        Parameters
+        ----------
+        q_TC : (4,) ndarray
+            Quaternion {C}->{T}, scalar-last.
+        r_CT_C : (3,) ndarray
+            Chaser->target position in {C} [m].
+
+        Returns
+        -------
+        FrontSurface
+            ``n_model_points`` points with normals in {T} and their image region.
+        """
+        return self.front.visible(q_TC, r_CT_C, self.rig, self.n_model_points, seed=self.seed)
+
+    def match(self, left: np.ndarray, right: np.ndarray, surface: FrontSurface) -> StereoResult:
+        """Stereo points of a decoded pair, in the surface's image region when ``use_roi``.
+
+        Parameters
+        ----------
+        left, right : (H, W) uint8 ndarray
+            Decoded left and right images.
+        surface : FrontSurface
+            Front surface at the predicted pose (its ``roi`` bounds the matching).
+
+        Returns
+        -------
+        StereoResult
+            Points in {C} [m]; PortError propagates for unusable images.
+        """
+        return stereo_points(left, right, self.rig, self.stereo, roi=surface.roi if self.use_roi else None)
+
+    def register_points(self, points_C: np.ndarray, q_TC: np.ndarray, r_CT_C: np.ndarray,
+                        surface: FrontSurface) -> IcpResult:
+        """ICP pose of the points from a predicted pose, front surface refreshed once.
+
+        Parameters
+        ----------
+        points_C : (n, 3) ndarray
+            Measured stereo points in {C} [m].
+        q_TC : (4,) ndarray
+            Predicted quaternion {C}->{T}, scalar-last.
+        r_CT_C : (3,) ndarray
+            Predicted chaser->target position in {C} [m].
+        surface : FrontSurface
+            Front surface at that pose (the first pass's model points).
+
+        Returns
+        -------
+        IcpResult
+            The last successful pass, iterations summed.
+        """
+        # two passes: the front surface of the predicted pose may show faces the target
+        # does not show at its true pose; the second pass matches the surface visible at
+        # the first pass's result (bench/bench_icp.py: worst case 0.74 m -> 0.2 m from 10 deg off)
+        res, _ = register(points_C, self.front, self.rig, q_TC, r_CT_C, self.icp_config, self.n_model_points,
+                          passes=2, first_front=surface)
+        return res
+
+
+@contextmanager
+def _stopwatch(ms: dict[str, float], stage: str) -> Iterator[None]:
+    """Record the wall time of the block in ``ms[stage]`` [ms]; nothing if it raises."""
+    tic = time.perf_counter()
+    yield
+    ms[stage] = 1e3 * (time.perf_counter() - tic)
