@@ -22,7 +22,7 @@ from scipy.integrate import solve_ivp
 
 from rpo.blocks import frames
 from rpo.blocks.dynamics import DynamicsBlock
-from rpo.blocks.dynamics.orbit import MU, R_E
+from rpo.blocks.constants import MU, R_E
 from rpo.blocks.dynamics.propagator import derivative
 
 DT = 0.1

@@ -18,10 +18,10 @@ from typing import Any
 
 from rpo.blocks.imagecodec import encode_image
 from rpo.blocks.ports import Block, BlockSpec, Param, Port
-from rpo.renderer.camera import StereoRig
+from rpo.blocks.scene.rig import StereoRig
+from rpo.blocks.scene.target import target_from_spec
 from rpo.renderer.lighting import Sensor
 from rpo.renderer.render import Renderer, StereoFrame
-from rpo.renderer.target import target_from_spec
 
 SPEC = BlockSpec(
     name="camera",
@@ -60,7 +60,7 @@ class CameraBlock(Block):
     ----------
     params : mapping, optional
         Values for :data:`SPEC` parameters; a missing or unreadable mesh file
-        raises :class:`rpo.renderer.target.MeshFileError`, bad numbers
+        raises :class:`rpo.blocks.scene.target.MeshFileError`, bad numbers
         :class:`rpo.blocks.errors.ParameterError`.
     """
 

@@ -54,10 +54,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Render and write the files; returns the exit code (prints the paths)."""
-    from rpo.renderer.camera import StereoRig
+    from rpo.blocks.scene.rig import StereoRig
+    from rpo.blocks.scene.target import target_from_spec
     from rpo.renderer.lighting import Sensor
     from rpo.renderer.render import Renderer
-    from rpo.renderer.target import target_from_spec
 
     if args.results is not None:
         args.r_CT_C, args.q_TC, args.sun_C = pose_from_results(args.results, args.time)

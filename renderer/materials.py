@@ -1,4 +1,4 @@
-"""Surface materials of the target: ids and reflectance parameters.
+"""Surface materials of the target: the reflectance of each surface id.
 
 Materials follow the paper's §2.1 list of MLI kinds: second-surface
 aluminised Kapton (gold, specular and wrinkled), beta cloth (white, matte),
@@ -16,17 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
-MLI_GOLD = 0
-SOLAR_CELL = 1
-WHITE_MATTE = 2
-MATTE_GREY = 3
-
-NAMES = ("mli_gold", "solar_cell", "white_matte", "matte_grey")
-
 #: Columns of :data:`TABLE`.
 FIELDS = ("albedo", "specular", "shininess", "wrinkle", "mottle", "scale")
 
-#: One row per material id:
+#: One row per surface id of :mod:`rpo.blocks.scene.surfaces`, in id order:
 #: albedo (diffuse, grey), specular weight, Phong exponent, wrinkle normal
 #: perturbation amplitude [rad-ish], albedo mottling amplitude (relative),
 #: texture spatial scale [1/m] (noise frequency).

@@ -11,10 +11,10 @@ import os
 
 import numpy as np
 
+from rpo.blocks.scene.rig import StereoRig
+from rpo.blocks.scene.target import TargetModel
 from rpo.renderer._jit import kernels
-from rpo.renderer.camera import StereoRig
 from rpo.renderer.lighting import Lighting, light_axes
-from rpo.renderer.target import TargetModel
 
 #: Triangles with a vertex closer than this to a camera plane are not drawn [m]
 #: (no near-plane clipping: the chaser never gets that close to the target).

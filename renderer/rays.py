@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 from embreex import mesh_construction, rtcore_scene
 
-from rpo.renderer.camera import StereoRig
+from rpo.blocks.scene.rig import StereoRig
+from rpo.blocks.scene.target import TargetModel
 from rpo.renderer.lighting import Lighting
-from rpo.renderer.target import TargetModel
 
 _EPS = 1e-3  # shadow-ray origin offset along the normal [m]
 

@@ -14,11 +14,11 @@ import numpy as np
 
 from rpo.blocks.errors import PortError
 from rpo.blocks.frames import dcm
+from rpo.blocks.scene.rig import D_KC, StereoRig
+from rpo.blocks.scene.target import TargetModel, default_target
 from rpo.renderer._jit import kernels
-from rpo.renderer.camera import D_KC, StereoRig
 from rpo.renderer.lighting import Lighting, Sensor, sun_in_T
 from rpo.renderer.materials import TABLE
-from rpo.renderer.target import TargetModel, default_target
 
 BACKENDS = ("raster", "rays")
 
@@ -68,7 +68,7 @@ class Renderer:
     Parameters
     ----------
     target : TargetModel, optional
-        Default: :func:`rpo.renderer.target.default_target`.
+        Default: :func:`rpo.blocks.scene.target.default_target`.
     rig : StereoRig
     sensor : Sensor
     lighting : Lighting

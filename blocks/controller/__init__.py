@@ -3,6 +3,6 @@
 from rpo.blocks.controller.allocation import ThrusterAllocator
 from rpo.blocks.controller.block import ControllerBlock
 from rpo.blocks.controller.guidance import WaypointTable, smoothstep5
-from rpo.blocks.controller.spec import R_LOS_C, SPEC
+from rpo.blocks.controller.spec import SPEC
 
-__all__ = ["ControllerBlock", "SPEC", "R_LOS_C", "ThrusterAllocator", "WaypointTable", "smoothstep5"]
+__all__ = ["ControllerBlock", "SPEC", "ThrusterAllocator", "WaypointTable", "smoothstep5"]

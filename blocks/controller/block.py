@@ -32,9 +32,10 @@ import numpy as np
 from rpo.blocks.controller import sliding_mode as sm
 from rpo.blocks.controller.allocation import ThrusterAllocator
 from rpo.blocks.controller.guidance import WaypointTable
-from rpo.blocks.controller.spec import ATT_LAW_LOS_RATE, POS_LAW_ACC_FF, POS_LAW_PAPER, R_LOS_C, SPEC
+from rpo.blocks.controller.spec import ATT_LAW_LOS_RATE, POS_LAW_ACC_FF, POS_LAW_PAPER, SPEC
 from rpo.blocks.frames import dcm
 from rpo.blocks.ports import Block, coerce
+from rpo.blocks.scene.rig import R_LOS_C
 
 _ESTIMATES = ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T")
 

@@ -30,15 +30,12 @@ import control
 import numpy as np
 from scipy.optimize import brentq
 
+from rpo.blocks.constants import R_E, mean_motion
+
 #: ``x`` with ``(1 + x) e^-x = 0.02``: 2 % settling of a double pole from rest, ``t_s = X_2PC / p``.
 X_2PC = brentq(lambda x: (1.0 + x) * math.exp(-x) - 0.02, 1.0, 20.0)
-MU_EARTH = 3.986004418e14  # m^3/s^2, the value blocks.dynamics uses
-R_EARTH = 6378137.0        # m
-
-
-def mean_motion(altitude_m: float = 500e3) -> float:
-    """Mean motion ``n = sqrt(mu / a^3)`` [rad/s] of a circular orbit."""
-    return math.sqrt(MU_EARTH / (R_EARTH + altitude_m) ** 3)
+#: Mean motion of the design's circular orbit [rad/s]: 500 km, the scenarios' ``altitude_m``.
+N_DESIGN = mean_motion(R_E + 500e3)
 
 
 def cw_model(n: float, m: float) -> control.StateSpace:

@@ -14,7 +14,7 @@ from pathlib import Path
 import control
 import numpy as np
 
-from rpo.blocks.controller.design import analyse, mean_motion, worked_example
+from rpo.blocks.controller.design import N_DESIGN, analyse, worked_example
 from rpo.blocks.controller.design_sim import simulate_offset
 
 DEFAULT_PNG = Path(__file__).resolve().parents[2] / "docs" / "img" / "control_design_step.png"
@@ -33,7 +33,7 @@ def main(out_png: Path | None = None) -> dict:
     dict
         The controller parameters of the worked example.
     """
-    n = mean_motion()
+    n = N_DESIGN
     params = worked_example()
     res = analyse(params, n)
     print("controller parameters (scenario):", {k: v for k, v in params.items()})

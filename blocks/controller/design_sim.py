@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from rpo.blocks.controller.block import ControllerBlock
-from rpo.blocks.controller.design import mean_motion, settling_time
+from rpo.blocks.controller.design import N_DESIGN, settling_time
 from rpo.blocks.dynamics import DynamicsBlock
 from rpo.blocks.frames import angle_between, dcm
 
@@ -72,7 +72,7 @@ def linearize_dynamics(dt: float = 10.0, h_r: float = 0.1, h_v: float = 1e-3, h_
     Phi : (6, 6) ndarray
     Gamma : (6, 3) ndarray
     """
-    n = mean_motion()
+    n = N_DESIGN
     x0 = np.concatenate([STATION, np.zeros(3)])
     Phi, Gamma = np.zeros((6, 6)), np.zeros((6, 3))
     for j, h in enumerate([h_r] * 3 + [h_v] * 3):
@@ -100,7 +100,7 @@ def simulate_offset(params: dict, which: str, offset: float | None = None, t_end
         turned ``offset`` rad (default 0.02) about X_C, ``err`` = the LOS
         angle [rad].
     """
-    n = mean_motion()
+    n = N_DESIGN
     dyn = dict(_hill_fixed(n))
     if which == "position":
         offset, t_end = offset or 0.5, t_end or 200.0

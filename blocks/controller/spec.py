@@ -16,9 +16,6 @@ from rpo.blocks.ports import BlockSpec, Param, Port
 #: Maximum number of guidance waypoints the parameter arrays hold.
 N_WAYPOINTS = 8
 
-#: Camera boresight (LOS) in {C}, fixed by the camera mounting (docs/conventions.md).
-R_LOS_C = np.array([0.0, -1.0, 0.0])
-
 # Default manoeuvre (paper Table 1 / Fig. 10, Fig. 14 notes): station keeping at
 # [0,18,0] m until 200 s, up to [0,18,10] m by 500 s (at 450 s it is on the way
 # up), hold there to 700 s (the paper shows 700 s at [0,18,10]), back by 900 s

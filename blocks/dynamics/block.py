@@ -13,9 +13,10 @@ from typing import Any, Mapping
 import numpy as np
 
 from rpo.blocks import frames
+from rpo.blocks.constants import R_E
 from rpo.blocks.dynamics.actuators import saturate_force, wheel_torque
 from rpo.blocks.dynamics.attitude import inertia_problems, inertia_tuples
-from rpo.blocks.dynamics.orbit import R_E, elements_to_inertial, hill_frame, hill_to_inertial, j2_acceleration
+from rpo.blocks.dynamics.orbit import elements_to_inertial, hill_frame, hill_to_inertial, j2_acceleration
 from rpo.blocks.dynamics.propagator import ZERO3, Model, rk4_step
 from rpo.blocks.rotation_kernels import canonical, compose_inv, dcm_rows, mat_vec, quat_from_rows
 from rpo.blocks.dynamics.sensors import Gyro

@@ -21,12 +21,7 @@ import math
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-MU = 3.986004418e14
-"""Earth's gravitational parameter [m^3/s^2] (WGS-84 / EGM-96)."""
-R_E = 6378137.0
-"""Earth's equatorial radius [m] (WGS-84)."""
-J2 = 1.08262668e-3
-"""Earth's second zonal harmonic [1] (EGM-96)."""
+from rpo.blocks.constants import J2, MU, R_E
 
 
 def gravity(x: float, y: float, z: float, j2_on: bool) -> tuple[float, float, float]:

@@ -28,18 +28,18 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from rpo.blocks.constants import R_E, mean_motion
 from rpo.blocks.errors import ParameterError, PortError
 from rpo.blocks.estimator.fusion import Fusion, FusionConfig
 from rpo.blocks.estimator.icp import IcpConfig
 from rpo.blocks.estimator.measurement import ImageMeasurement, MeasurementPipeline
-from rpo.blocks.estimator.models import mean_motion
 from rpo.blocks.estimator.reliability import ReliabilityConfig
 from rpo.blocks.estimator.spec import SPEC
 from rpo.blocks.estimator.stereo import StereoConfig
 from rpo.blocks.frames import canonical
 from rpo.blocks.ports import Block, coerce
-from rpo.renderer.camera import StereoRig
-from rpo.renderer.target import target_from_spec
+from rpo.blocks.scene.rig import StereoRig
+from rpo.blocks.scene.target import target_from_spec
 
 
 def _configs(p: Mapping[str, Any]) -> tuple[StereoRig, StereoConfig, IcpConfig, ReliabilityConfig]:
@@ -61,7 +61,7 @@ class VisionEstimatorBlock(Block):
     params : mapping, optional
         Values for :data:`rpo.blocks.estimator.spec.SPEC` parameters; bad values
         raise :class:`~blocks.errors.ParameterError` listing every problem, a
-        missing mesh file :class:`rpo.renderer.target.MeshFileError`.
+        missing mesh file :class:`rpo.blocks.scene.target.MeshFileError`.
     """
 
     accepts_bad_inputs = True  # NaN or unreadable inputs: flagged and coasted, never an FMI error
@@ -83,7 +83,7 @@ class VisionEstimatorBlock(Block):
                                             p["n_front_points"], p["use_roi"], p["seed"])
         D_CK = self.rig.D_KC.T
         self.fusion_config = FusionConfig(
-            n=mean_motion(p["altitude_m"]), m_C=p["m_C"], I_T=I_T, q_acc=p["q_acc"], q_alpha=p["q_alpha"],
+            n=mean_motion(R_E + p["altitude_m"]), m_C=p["m_C"], I_T=I_T, q_acc=p["q_acc"], q_alpha=p["q_alpha"],
             R_r_C=D_CK @ np.diag(p["sigma_r_K"] ** 2) @ D_CK.T,
             R_att=(p["sigma_att_meas"] ** 2 + p["sigma_q_CI"] ** 2) * np.eye(3),
             v_TC_H0=p["v_TC_H0"], omega_IT_T0=p["omega_IT_T0"], sigma_v0=p["sigma_v0"],

@@ -31,6 +31,7 @@ import numpy as np
 import trimesh
 
 from rpo.blocks.frames import dcm
+from rpo.blocks.scene.sampling import sample_surface
 
 __all__ = ["FrontSurface", "FrontSurfaceModel", "front_surface"]
 
@@ -71,8 +72,9 @@ class FrontSurfaceModel:
     Parameters
     ----------
     model : TargetModel or trimesh.Trimesh
-        The target in {T} [m] (``rpo.renderer.target.TargetModel``: its
-        ``sample_points`` is used, so the samples are the renderer's model).
+        The target in {T} [m] (``rpo.blocks.scene.TargetModel``, the mesh the
+        renderer draws, or a bare mesh); sampled by
+        :func:`rpo.blocks.scene.sampling.sample_surface`.
     n_samples : int
         Number of area-uniform surface samples drawn once.
     seed : int
@@ -81,11 +83,7 @@ class FrontSurfaceModel:
 
     def __init__(self, model: Any, n_samples: int = 30000, seed: int = 0):
         self.mesh = _mesh_of(model)
-        if hasattr(model, "sample_points"):
-            pts, nrm = model.sample_points(n_samples, seed=seed)
-        else:
-            pts, face = trimesh.sample.sample_surface(self.mesh, n_samples, seed=seed)
-            nrm = self.mesh.face_normals[face]
+        pts, nrm = sample_surface(self.mesh, n_samples, seed)
         self.points_T = np.ascontiguousarray(pts, dtype=float)
         self.normals_T = np.ascontiguousarray(nrm, dtype=float)
         self.vertices_T = np.asarray(self.mesh.vertices, dtype=float)
@@ -149,7 +147,7 @@ class FrontSurfaceModel:
         r_CT_C : (3,) ndarray
             Chaser -> target position in {C} [m].
         rig : StereoRig
-            Camera geometry (``rpo.renderer.camera.StereoRig``).
+            Camera geometry (``rpo.blocks.scene.StereoRig``).
         n_points : int
             Number of visible points wanted (fewer if fewer are visible).
         seed : int

@@ -19,25 +19,6 @@ import numpy as np
 
 from rpo.blocks.frames import quat_rate, skew
 
-MU_EARTH = 3.986004418e14  # m^3/s^2, EGM96/WGS-84 value
-R_EARTH = 6378137.0  # m, WGS-84 equatorial radius
-
-
-def mean_motion(altitude: float) -> float:
-    """Mean motion of a circular orbit at ``altitude`` above the equatorial radius.
-
-    Parameters
-    ----------
-    altitude : float
-        Orbit altitude above ``R_EARTH`` [m].
-
-    Returns
-    -------
-    float
-        Mean motion n [rad/s].
-    """
-    return float(np.sqrt(MU_EARTH / (R_EARTH + altitude) ** 3))
-
 
 def cw_matrices(n: float) -> tuple[np.ndarray, np.ndarray]:
     """Continuous Clohessy-Wiltshire model ``x' = A x + B a``.

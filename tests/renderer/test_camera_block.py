@@ -5,8 +5,8 @@ import pytest
 
 from rpo.blocks.errors import ParameterError
 from rpo.blocks.imagecodec import decode_image
+from rpo.blocks.scene.target import MeshFileError
 from rpo.renderer.block import CameraBlock
-from rpo.renderer.target import MeshFileError
 
 U0 = {"r_CT_C": np.array([0.0, -18.0, 0.0]), "q_TC": np.array([0.0, 0.0, 0.0, 1.0]),
       "sun_C": np.array([0.3, 1.0, 0.5])}

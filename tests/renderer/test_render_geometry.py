@@ -12,9 +12,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from rpo.blocks.frames import IDENTITY_Q, dcm
-from rpo.renderer import materials as mat
+from rpo.blocks.scene import surfaces as surf
+from rpo.blocks.scene.target import PartSpec, build_target, default_target
 from rpo.renderer.render import Renderer, camera_pose
-from rpo.renderer.target import PartSpec, build_target, default_target
 
 R_CT_C_18 = np.array([0.0, -18.0, 0.0])  # chaser at [0, 18, 0] in {T}, {C} aligned with {T}
 SUN_C = np.array([0.3, 1.0, 0.5])
@@ -43,7 +43,7 @@ def marker():
     # a 0.3 m plate centred on the bus corner, facing the camera (~18 px at 16.75 m), turned
     # 30 deg about the line of sight so that its mask centroid resolves sub-pixel positions
     return build_target([PartSpec("marker", (0.3, 0.02, 0.3), tuple(BUS_CORNER_T), (0.0, np.radians(30.0), 0.0),
-                                  mat.WHITE_MATTE)])
+                                  surf.WHITE_MATTE)])
 
 
 def test_bus_corner_projects_within_half_pixel(marker, renderer):
@@ -116,5 +116,5 @@ def test_part_moves_as_predicted_when_target_rotates():
 
 
 def default_target_parts():
-    from rpo.renderer.target import DEFAULT_PARTS
+    from rpo.blocks.scene.target import DEFAULT_PARTS
     return DEFAULT_PARTS

@@ -6,9 +6,9 @@ import pytest
 
 from rpo.blocks.errors import PortError
 from rpo.blocks.frames import IDENTITY_Q
-from rpo.renderer import materials as mat
+from rpo.blocks.scene import surfaces as surf
+from rpo.blocks.scene.target import PartSpec, build_target, default_target
 from rpo.renderer.render import Renderer
-from rpo.renderer.target import PartSpec, build_target, default_target
 
 R_CT_C_18 = np.array([0.0, -18.0, 0.0])
 SUN_C = np.array([0.3, 1.0, 0.5])
@@ -70,8 +70,8 @@ def test_raster_and_rays_agree():
 def test_self_shadow_of_a_plate():
     # back plate y = 0 (|x| <= 3); front plate y = 2 (|x| <= 1); sun 45 deg from +Y toward +X:
     # the front plate's shadow falls on x in [-3, -1] of the back plate
-    parts = [PartSpec("back", (6.0, 0.05, 3.0), (0.0, 0.0, 0.0), material=mat.WHITE_MATTE),
-             PartSpec("front", (2.0, 0.05, 3.0), (0.0, 2.0, 0.0), material=mat.WHITE_MATTE)]
+    parts = [PartSpec("back", (6.0, 0.05, 3.0), (0.0, 0.0, 0.0), material=surf.WHITE_MATTE),
+             PartSpec("front", (2.0, 0.05, 3.0), (0.0, 2.0, 0.0), material=surf.WHITE_MATTE)]
     r = Renderer(build_target(parts))
     f = r.render(R_CT_C_18, IDENTITY_Q, np.array([1.0, 1.0, 0.0]))
     u_shadow = r.rig.project(R_CT_C_18 + [-2.0, 0.0, 0.0])[0][0].astype(int)

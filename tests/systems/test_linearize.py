@@ -6,6 +6,7 @@ import control
 import numpy as np
 import pytest
 
+from rpo.blocks.constants import R_E, mean_motion
 from rpo.blocks.controller import design
 from rpo.systems.linearize import linearize_fmu
 
@@ -14,7 +15,7 @@ pytestmark = pytest.mark.fmu
 
 def test_dynamics_fmu_linearisation_matches_cw(shipped):
     fmu = shipped("free_drift").component("dynamics").fmu
-    n, dt = design.mean_motion(500e3), 10.0
+    n, dt = mean_motion(R_E + 500e3), 10.0
     hill_fixed = {"altitude_m": 500e3, "j2_on": False, "gyro_sigma": 0.0,
                   **{f"omega_IT_T0[{i}]": v for i, v in enumerate([0.0, 0.0, n], 1)},
                   **{f"omega_IC_C0[{i}]": v for i, v in enumerate([0.0, 0.0, n], 1)},

@@ -10,7 +10,7 @@ from rpo.blocks.controller import SPEC
 from rpo.blocks.controller import design as d
 from rpo.blocks.controller.design_sim import linearize_dynamics, simulate_offset
 
-N = d.mean_motion()
+N = d.N_DESIGN
 
 
 def test_cw_model_free_motion_matches_closed_form():

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from controller_plant import DynamicsPlant, run_loop
 
-from rpo.blocks.controller import R_LOS_C, ControllerBlock
+from rpo.blocks.controller import ControllerBlock
 from rpo.blocks.frames import angle_between
+from rpo.blocks.scene.rig import R_LOS_C
 
 DT = 0.1
 

@@ -7,8 +7,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from rpo.blocks.controller import sliding_mode as sm
-from rpo.blocks.controller.spec import R_LOS_C
 from rpo.blocks.frames import dcm
+from rpo.blocks.scene.rig import R_LOS_C
 
 
 def test_reaching_law_linear_and_saturated():

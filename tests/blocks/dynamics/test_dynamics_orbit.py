@@ -9,8 +9,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from rpo.blocks.dynamics import DynamicsBlock
-from rpo.blocks.dynamics.orbit import (J2, MU, R_E, differential_gravity, elements_to_inertial, gravity,
-                                   gravity_pair, hill_frame, j2_acceleration)
+from rpo.blocks.constants import J2, MU, R_E
+from rpo.blocks.dynamics.orbit import (differential_gravity, elements_to_inertial, gravity, gravity_pair, hill_frame,
+                                       j2_acceleration)
 
 
 def _potential(r):

@@ -9,19 +9,18 @@ from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
+from rpo.blocks.constants import R_E, mean_motion
 from rpo.blocks.estimator.ekf import AttitudeFilter, PositionFilter, attitude_error
-from rpo.blocks.estimator.models import (
-    cw_discrete, euler_rhs, expm, mean_motion, propagate_attitude, van_loan,
-)
+from rpo.blocks.estimator.models import cw_discrete, euler_rhs, expm, propagate_attitude, van_loan
 from rpo.blocks.frames import quat_rate, skew
 
-N_ORBIT = mean_motion(500e3)
+N_ORBIT = mean_motion(R_E + 500e3)
 I_T = np.array([[850.0, 20.0, -10.0], [20.0, 1100.0, 15.0], [-10.0, 15.0, 1300.0]])
 
 
 def test_mean_motion_period_500km():
     # circular orbit at 500 km: period 94.6 min (Vallado, table of LEO periods)
-    assert 2 * np.pi / mean_motion(500e3) / 60 == pytest.approx(94.62, abs=0.02)
+    assert 2 * np.pi / mean_motion(R_E + 500e3) / 60 == pytest.approx(94.62, abs=0.02)
 
 
 def test_cw_transition_matches_closed_form():

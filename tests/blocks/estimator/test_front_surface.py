@@ -10,8 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from rpo.blocks.estimator.front_surface import FrontSurfaceModel, front_surface
 from rpo.blocks.frames import dcm
-from rpo.renderer.camera import StereoRig
-from rpo.renderer.target import default_target
+from rpo.blocks.scene import StereoRig, default_target
 
 RIG = StereoRig()
 Q_ID = np.array([0.0, 0.0, 0.0, 1.0])

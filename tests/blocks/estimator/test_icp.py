@@ -13,8 +13,7 @@ from rpo.blocks.estimator.horn import horn_absolute_orientation
 from rpo.blocks.estimator.icp import IcpConfig, icp
 from rpo.blocks.estimator.registration import register
 from rpo.blocks.frames import angle_between, dcm
-from rpo.renderer.camera import StereoRig
-from rpo.renderer.target import default_target
+from rpo.blocks.scene import StereoRig, default_target
 
 R_DEFAULT = np.array([0.0, -18.0, 0.0])  # chaser at [0, 18, 0] in {T}, {C} = {T}: target at -18 Y_C
 

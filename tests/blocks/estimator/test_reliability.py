@@ -8,9 +8,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
+from rpo.blocks.constants import R_E, mean_motion
 from rpo.blocks.estimator.fusion import Fusion, FusionConfig
 from rpo.blocks.estimator.measurement import ImageMeasurement
-from rpo.blocks.estimator.models import mean_motion
 from rpo.blocks.estimator.reliability import ReliabilityConfig, classify_gate, classify_icp, gate_threshold
 
 REL = ReliabilityConfig(min_points=100, max_residual=0.2, gate_probability=0.999)
@@ -21,7 +21,7 @@ Q_HI = Rotation.from_euler("xyz", [-10, 70, 20], degrees=True).as_quat()
 
 
 def _config(**kw) -> FusionConfig:
-    args = dict(n=mean_motion(500e3), m_C=3.59, I_T=np.diag([1300.0, 1700.0, 2000.0]), q_acc=1e-6, q_alpha=1e-8,
+    args = dict(n=mean_motion(R_E + 500e3), m_C=3.59, I_T=np.diag([1300.0, 1700.0, 2000.0]), q_acc=1e-6, q_alpha=1e-8,
                 R_r_C=0.05**2 * np.eye(3), R_att=0.015**2 * np.eye(3), v_TC_H0=np.zeros(3),
                 omega_IT_T0=np.zeros(3), sigma_v0=0.05, sigma_omega0=0.05, reliability=REL, max_rejections=3)
     args.update(kw)

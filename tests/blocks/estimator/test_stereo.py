@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from rpo.blocks.errors import ParameterError, PortError
 from rpo.blocks.estimator.front_surface import FrontSurfaceModel
 from rpo.blocks.estimator.stereo import StereoConfig, reproject, stereo_points
-from rpo.renderer.camera import StereoRig
+from rpo.blocks.scene.rig import StereoRig
 
 RIG = StereoRig()
 

@@ -14,7 +14,7 @@ import pytest
 
 from rpo.blocks.estimator.stereo import StereoConfig, disparity_map, stereo_points
 from rpo.blocks.estimator.subpixel import refine_disparity, window_ssd
-from rpo.renderer.camera import StereoRig
+from rpo.blocks.scene.rig import StereoRig
 
 from test_stereo import _textured_plane  # same directory (rootdir import mode); an independent ray caster
 

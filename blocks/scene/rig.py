@@ -1,9 +1,12 @@
 """The stereo rig: two parallel pinhole cameras mounted in the chaser frame {C}.
 
+The geometry both the camera (image formation, ``renderer/``) and the
+vision estimator (:mod:`rpo.blocks.estimator`) use, so it lives below both.
+
 Conventions (``docs/conventions.md``, ``docs/renderer.md``):
 
 * {K} is the rig's optical frame: x right, y down, z boresight; ``v_K = D_KC v_C``
-  with the boresight along ``-Y_C``.
+  with the boresight (line of sight) along ``-Y_C``.
 * The left camera sits at ``-b/2 x_K``, the right at ``+b/2 x_K``; both have
   the axes of {K} (parallel optical axes, no distortion, square pixels).
 * Pixel coordinates are OpenCV's: ``(u, v)`` = (column, row), the centre of
@@ -27,8 +30,13 @@ D_KC = np.array([[-1.0, 0.0, 0.0],
                  [0.0, 0.0, -1.0],
                  [0.0, -1.0, 0.0]])
 
-#: Boresight (line of sight) in {C}.
-R_LOS_C = np.array([0.0, -1.0, 0.0])
+#: Boresight (line of sight) in {C}: the optical axis ``z_K`` seen in {C}, i.e. the
+#: third row of :data:`D_KC` (``-Y_C``), so mounting and LOS cannot disagree.
+R_LOS_C = D_KC[2].copy()
+
+# shared module constants: read-only, so no caller can bend the mounting for everyone
+D_KC.flags.writeable = False
+R_LOS_C.flags.writeable = False
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ import pytest
 import trimesh
 
 from rpo.blocks.errors import ParameterError
-from rpo.renderer.target import MeshFileError, default_target, load_target, target_from_spec
+from rpo.blocks.scene.target import MeshFileError, default_target, load_target, target_from_spec
 
 
 def test_default_target_dimensions():

@@ -1,4 +1,4 @@
-"""Stereo rig geometry against hand-computed references."""
+"""Stereo rig geometry against hand-computed references: pinhole projection, mounting, LOS."""
 
 import math
 
@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from rpo.blocks.errors import ParameterError
-from rpo.renderer.camera import D_KC, R_LOS_C, StereoRig
+from rpo.blocks.scene.rig import D_KC, R_LOS_C, StereoRig
 
 
 def test_intrinsics_from_hfov():
     rig = StereoRig()
-    # 320 px / tan(17.5 deg) = 1014.9 px (MEASUREMENTS.md: fx ~ 1015 px)
+    # 320 px / tan(17.5 deg) = 1014.9 px
     assert rig.fx == pytest.approx(320.0 / math.tan(math.radians(17.5)))
     assert rig.fx == pytest.approx(1014.9, abs=0.1)
     assert (rig.cx, rig.cy) == (319.5, 239.5)
@@ -73,3 +73,41 @@ def test_q_matrix_matches_cv2_reproject_and_reproject():
 def test_bad_parameters_raise(kw):
     with pytest.raises(ParameterError):
         StereoRig(**kw)
+
+
+def test_line_of_sight_is_the_optical_axis():
+    # the LOS is -Y_C (docs/conventions.md) and is z_K seen in {C}: D_KC^T e_z
+    np.testing.assert_array_equal(R_LOS_C, [0.0, -1.0, 0.0])
+    np.testing.assert_array_equal(D_KC.T @ np.array([0.0, 0.0, 1.0]), R_LOS_C)
+    assert np.linalg.norm(R_LOS_C) == 1.0
+    # a point on the LOS projects onto the principal point of a camera at the rig centre (mid-disparity)
+    rig = StereoRig()
+    uv_l, uv_r, z = rig.project(12.0 * R_LOS_C)
+    np.testing.assert_allclose(0.5 * (uv_l[0] + uv_r[0]), [rig.cx, rig.cy])
+    assert z[0] == pytest.approx(12.0)
+
+
+def test_mounting_constants_are_read_only():
+    with pytest.raises(ValueError):
+        R_LOS_C[1] = 1.0
+    with pytest.raises(ValueError):
+        D_KC[0, 0] = 1.0
+
+
+def test_controller_uses_the_rig_line_of_sight():
+    from rpo.blocks.controller import block
+
+    assert block.R_LOS_C is R_LOS_C
+
+
+def test_project_matches_pinhole_formula_for_random_points():
+    # u = fx x / z + cx, v = fy y / z + cy in each camera frame, x_K = -x_C, y_K = -z_C, z_K = -y_C
+    rig = StereoRig(width=1024, height=768, hfov_deg=40.0, baseline=0.3)
+    rng = np.random.default_rng(4)
+    p_C = np.column_stack([rng.uniform(-2, 2, 50), rng.uniform(-30, -5, 50), rng.uniform(-2, 2, 50)])
+    f = 512.0 / math.tan(math.radians(20.0))
+    x, y, z = -p_C[:, 0], -p_C[:, 2], -p_C[:, 1]
+    uv_l, uv_r, depth = rig.project(p_C)
+    np.testing.assert_allclose(depth, z)
+    np.testing.assert_allclose(uv_l, np.column_stack([f * (x + 0.15) / z + 511.5, f * y / z + 383.5]), rtol=1e-12)
+    np.testing.assert_allclose(uv_r, np.column_stack([f * (x - 0.15) / z + 511.5, f * y / z + 383.5]), rtol=1e-12)

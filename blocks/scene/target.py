@@ -1,7 +1,8 @@
 """The target satellite model in its body frame {T}: one source of truth.
 
 The renderer draws :attr:`TargetModel.mesh` and the vision estimator matches
-stereo points against :meth:`TargetModel.sample_points` of the same mesh.
+stereo points against :meth:`TargetModel.sample_points` of the same mesh; both
+import it from here, below them.
 
 Default target (:func:`default_target`), the paper's lab model x10, in {T}
 (origin = centre of mass = bus centre) [m]:
@@ -15,7 +16,8 @@ Default target (:func:`default_target`), the paper's lab model x10, in {T}
 * the default view is from ``[0, 18, 0]`` in {T} looking along -Y_T: the
   +Y_T bus face (3.0 x 2.0), the paddle to one side and the antenna above.
 
-Each face carries a material id (:mod:`rpo.renderer.materials`).
+Each face carries a surface id (:mod:`rpo.blocks.scene.surfaces`); each named
+part knows its face indices (:attr:`TargetModel.part_faces`).
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from rpo.blocks.errors import ParameterError, RpoError
-from rpo.renderer import materials as mat
+from rpo.blocks.scene import surfaces as surf
+from rpo.blocks.scene.sampling import sample_surface
 
 
 class MeshFileError(RpoError, ValueError):
@@ -50,21 +53,21 @@ class PartSpec:
     rotvec_T : (3,) tuple of float
         Rotation vector of the part's axes relative to {T} [rad].
     material : int
-        Material id (:mod:`rpo.renderer.materials`).
+        Surface id (:mod:`rpo.blocks.scene.surfaces`).
     """
 
     name: str
     size: tuple[float, float, float]
     centre_T: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rotvec_T: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    material: int = mat.MLI_GOLD
+    material: int = surf.MLI_GOLD
 
 
 def _paddle_parts() -> list[PartSpec]:
     tilt = np.radians(30.0)
     return [
-        PartSpec("boom", (0.6, 0.12, 0.12), (1.8, 0.0, 0.0), material=mat.MATTE_GREY),
-        PartSpec("paddle", (2.0, 0.05, 4.0), (3.1, 0.0, 0.0), (tilt, 0.0, 0.0), mat.SOLAR_CELL),
+        PartSpec("boom", (0.6, 0.12, 0.12), (1.8, 0.0, 0.0), material=surf.MATTE_GREY),
+        PartSpec("paddle", (2.0, 0.05, 4.0), (3.1, 0.0, 0.0), (tilt, 0.0, 0.0), surf.SOLAR_CELL),
     ]
 
 
@@ -72,14 +75,14 @@ def _antenna_parts() -> list[PartSpec]:
     tilt = np.radians(40.0)
     # plate tilted about X_T so that its normal leans toward +Y_T (the default view)
     return [
-        PartSpec("mast", (0.15, 0.15, 0.4), (0.0, 0.0, 1.2), material=mat.MATTE_GREY),
+        PartSpec("mast", (0.15, 0.15, 0.4), (0.0, 0.0, 1.2), material=surf.MATTE_GREY),
         PartSpec("antenna", (3.2, 1.5, 0.1), (0.0, 0.0, 1.4 + 0.75 * np.sin(tilt)), (-tilt, 0.0, 0.0),
-                 mat.WHITE_MATTE),
+                 surf.WHITE_MATTE),
     ]
 
 
 DEFAULT_PARTS: tuple[PartSpec, ...] = (
-    PartSpec("bus", (3.0, 2.5, 2.0), material=mat.MLI_GOLD),
+    PartSpec("bus", (3.0, 2.5, 2.0), material=surf.MLI_GOLD),
     *_paddle_parts(),
     *_antenna_parts(),
 )
@@ -93,7 +96,7 @@ class TargetModel:
     mesh : trimesh.Trimesh
         The surface in {T} [m] (copied).
     face_material : (n_faces,) int ndarray, optional
-        Material id per face; default all :data:`rpo.renderer.materials.MLI_GOLD`.
+        Surface id per face; default all :data:`rpo.blocks.scene.surfaces.MLI_GOLD`.
     name : str
         For messages and docs.
     part_faces : dict of str to int ndarray, optional
@@ -108,9 +111,9 @@ class TargetModel:
         self.name = name
         self.part_faces = dict(part_faces or {})
         n = len(self.mesh.faces)
-        fm = np.full(n, mat.MLI_GOLD, dtype=np.int32) if face_material is None else np.asarray(face_material)
+        fm = np.full(n, surf.MLI_GOLD, dtype=np.int32) if face_material is None else np.asarray(face_material)
         if fm.shape != (n,):
-            raise ValueError(f"target {name!r}: face_material has shape {fm.shape}, expected ({n},)")
+            raise ParameterError(f"target {name!r}: face_material has shape {fm.shape}, expected ({n},)")
         self.face_material = fm.astype(np.int32)
         # float arrays the rasteriser wants, computed once
         self.vertices = np.ascontiguousarray(self.mesh.vertices, dtype=np.float64)
@@ -139,8 +142,7 @@ class TargetModel:
         normals_T : (n, 3) ndarray
             Outward unit face normals at the points, in {T}.
         """
-        points, face_index = trimesh.sample.sample_surface(self.mesh, int(n), seed=seed)
-        return np.asarray(points, dtype=float), self.face_normals[face_index].copy()
+        return sample_surface(self.mesh, n, seed)
 
     def part_centre(self, name: str) -> np.ndarray:
         """Area-weighted centroid of the part ``name`` (built targets) [m]."""
@@ -152,7 +154,26 @@ class TargetModel:
 
 
 def build_target(parts: tuple[PartSpec, ...] | list[PartSpec], name: str = "spec") -> TargetModel:
-    """A target made of boxes (:class:`PartSpec`), in {T}."""
+    """A target made of boxes (:class:`PartSpec`), in {T}.
+
+    Parameters
+    ----------
+    parts : sequence of PartSpec
+        The boxes; their faces keep the order given, part by part.
+    name : str
+        For messages and docs.
+
+    Returns
+    -------
+    TargetModel
+        The concatenated boxes, with a surface id per face and the face
+        indices of each part in :attr:`TargetModel.part_faces`.
+
+    Raises
+    ------
+    ParameterError
+        A part has an edge length <= 0.
+    """
     meshes, materials, part_faces, start = [], [], {}, 0
     for p in parts:
         if min(p.size) <= 0:
@@ -175,7 +196,7 @@ def default_target() -> TargetModel:
     return build_target(DEFAULT_PARTS, name="default")
 
 
-def load_target(path: str | Path, scale: float = 1.0, material: int = mat.MLI_GOLD) -> TargetModel:
+def load_target(path: str | Path, scale: float = 1.0, material: int = surf.MLI_GOLD) -> TargetModel:
     """Load a target from a mesh file (OBJ, STL, GLB, PLY... through trimesh).
 
     Parameters
@@ -185,7 +206,7 @@ def load_target(path: str | Path, scale: float = 1.0, material: int = mat.MLI_GO
     scale : float
         Factor from file units to metres (e.g. 0.001 for millimetres), > 0.
     material : int
-        Material id given to every face.
+        Surface id given to every face.
 
     Raises
     ------
@@ -211,6 +232,20 @@ def load_target(path: str | Path, scale: float = 1.0, material: int = mat.MLI_GO
 
 
 def target_from_spec(spec: str, scale: float = 1.0) -> TargetModel:
-    """The target of a String parameter: ``""`` = default, else a mesh path."""
+    """The target of a String parameter: ``""`` = default, else a mesh path.
+
+    Parameters
+    ----------
+    spec : str
+        ``""`` or ``"default"`` for :func:`default_target`, else a mesh file
+        path for :func:`load_target`.
+    scale : float
+        Factor from file units to metres (mesh files only), > 0.
+
+    Returns
+    -------
+    TargetModel
+        The target in {T} [m].
+    """
     spec = (spec or "").strip()
     return default_target() if spec in ("", "default") else load_target(spec, scale)
