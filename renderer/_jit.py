@@ -1,7 +1,8 @@
 """Load the numba kernels with a persistent on-disk cache.
 
-numba's trap (MEASUREMENTS.md): the first stereo pair costs ~9 s of JIT
-compilation with a cold cache, ~0.3 s with a warm one. numba keys its cache on
+numba's trap (measured in docs/renderer.md, "Renderer choice"): the first
+stereo pair costs 6-12 s of JIT compilation with a cold cache on an idle
+machine, 0.3-0.6 s with a warm one. numba keys its cache on
 the source file's path and time stamp, and an FMU's sources live in a fresh
 temporary folder on every run, so a plain ``cache=True`` is always cold there.
 Hence: :mod:`rpo.renderer.kernels` is copied (once per content hash) to
