@@ -4,10 +4,11 @@ The chaser holds station 18.7 m along-track (a CW equilibrium), turning with
 {H} so that its boresight -Y_C stays on the target; the target tumbles at
 about 1 deg/s. Images every 5 s for 100 s; the estimator steps at 0.5 s.
 
-Timing follows the multi-rate master: the camera steps at t = 0, 5, 10, ...
-with the pose at t, reports ``t_capture = t`` and its outputs are visible
-from ``t + 5`` (so the estimator always fuses 5 s old images, at their
-capture time, through its history).
+Run by the master's in-process adapter (no FMI), with the ``end-of-step``
+algorithm: the camera steps at t = 0, 5, 10, ... with the pose at t, reports
+``t_capture = t`` and its outputs are published when its step ends, at
+``t + 5`` (so the estimator always fuses 5 s old images, at their capture
+time, through its history); the estimator reads the dynamics at t.
 """
 
 from __future__ import annotations
@@ -15,11 +16,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rpo.blocks.constants import R_E, mean_motion
 from rpo.blocks.dynamics import DynamicsBlock
 from rpo.blocks.estimator.block import VisionEstimatorBlock
-from rpo.blocks.estimator.models import mean_motion
 from rpo.blocks.frames import angle_between
 from rpo.renderer.block import CameraBlock
+from rpo.systems.master.inprocess import BlockSystem, simulate_blocks
+from rpo.systems.master.observers import Observer
+from rpo.systems.master.options import RunOptions
 
 ALT = 500e3
 OMEGA_T0 = np.array([0.008, -0.010, 0.012])  # rad/s, |omega| = 1.0 deg/s
@@ -27,46 +31,59 @@ I_T = [1300.0, 0, 0, 0, 1700.0, 0, 0, 0, 2000.0]
 STEP, IMAGE, STOP = 0.5, 5.0, 100.0
 
 
+class _Classifications(Observer):
+    """(t_capture, reliable, classification) of every image pair the estimator fuses."""
+
+    def __init__(self, est) -> None:
+        self.est, self.images, self.seen = est, None, []
+
+    def on_sample(self, t, row):
+        if self.images is None:  # the first sample follows initialisation: count only what steps fuse
+            self.images = self.est.images
+
+    def on_step(self, component, t_end, view):
+        # the block object itself is at hand: the adapter runs it in this process
+        if component == "estimator" and self.est.images > self.images:
+            self.images = self.est.images
+            t_capture, reliable = view.get("t_capture", "meas_reliable")
+            self.seen.append((t_capture, reliable, self.est.last_classification))
+
+
 def _run():
-    n = mean_motion(ALT)
+    n = mean_motion(R_E + ALT)
     dyn = DynamicsBlock({"altitude_m": ALT, "r_TC_H0": [0.0, 18.7, 0.0], "omega_IT_T0": OMEGA_T0, "I_T": I_T,
                          "omega_IC_C0": [0.0, 0.0, n], "sun_H0": [0.3, 1.0, 0.4]})
-    cam = CameraBlock()
     est = VisionEstimatorBlock({"altitude_m": ALT, "I_T": I_T, "r_CT_C0": [0.0, -18.7, 0.0],
                                 "q_TC0": [0.0, 0.0, 0.0, 1.0]})
-    zero = {"F_C": np.zeros(3), "T_C": np.zeros(3)}
-    yd = dyn.initialize(0.0, zero)
+    s = BlockSystem("scenario_a_plain", base_step=STEP)
+    s.add("dynamics", dyn, STEP)  # F_C, T_C unconnected: zero
+    s.add("camera", CameraBlock(), IMAGE)
+    s.add("estimator", est, STEP)
+    for name in ("r_CT_C", "q_TC", "sun_C"):
+        s.connect(f"dynamics.{name}", f"camera.{name}")
+    for name in ("img_left", "img_right", "frame_count", "t_capture"):
+        s.connect(f"camera.{name}", f"estimator.{name}")
+    for name in ("q_CI", "q_HI", "omega_gyro_C"):
+        s.connect(f"dynamics.{name}", f"estimator.{name}")
+    classes = _Classifications(est)
+    record = ["estimator.r_CT_C_est", "estimator.q_TC_est", "estimator.est_valid", "estimator.omega_IT_T_est",
+              "estimator.v_TC_C_est", "dynamics.r_CT_C", "dynamics.q_TC", "dynamics.omega_IT_T", "dynamics.v_TC_C"]
+    r = simulate_blocks(s, RunOptions(stop_time=STOP, algorithm="end-of-step", record=record,
+                                      observers=(classes,))).samples[1:]  # the steps' ends, t = 0.5 ... 100
 
-    def cam_in(y):
-        return {"r_CT_C": y["r_CT_C"], "q_TC": y["q_TC"], "sun_C": y["sun_C"]}
+    def v(name, size=3):
+        return np.column_stack([r[f"{name}[{i}]"] for i in range(1, size + 1)])
 
-    def est_in(c, y):
-        return {"img_left": c["img_left"], "img_right": c["img_right"], "frame_count": c["frame_count"],
-                "t_capture": c["t_capture"], "q_CI": y["q_CI"], "q_HI": y["q_HI"],
-                "omega_gyro_C": y["omega_gyro_C"], "F_C": np.zeros(3)}
+    def err(a, b):  # row by row, as the scalar checks below were written
+        return [np.linalg.norm(x - y) for x, y in zip(a, b)]
 
-    visible = cam.initialize(0.0, cam_in(yd))
-    ye = est.initialize(0.0, est_in(visible, yd))
-    log, classes = [], []
-    k_image = int(round(IMAGE / STEP))
-    for k in range(int(round(STOP / STEP))):
-        t = k * STEP
-        if k % k_image == 0:
-            # the camera's step over [t, t + 5] renders the pose at t; visible from t + 5
-            next_visible = cam.step(t, IMAGE, cam_in(yd))
-        u = est_in(visible, yd)
-        images_before = est.images
-        ye = est.step(t, STEP, u)
-        if est.images > images_before:
-            classes.append((visible["t_capture"], ye["meas_reliable"], est.last_classification))
-        yd = dyn.step(t, STEP, zero)
-        if (k + 1) % k_image == 0:
-            visible = next_visible
-        log.append((t + STEP, np.linalg.norm(ye["r_CT_C_est"] - yd["r_CT_C"]),
-                    np.degrees(angle_between(ye["q_TC_est"], yd["q_TC"])), ye["est_valid"],
-                    np.linalg.norm(ye["omega_IT_T_est"] - yd["omega_IT_T"]),
-                    np.linalg.norm(ye["v_TC_C_est"] - yd["v_TC_C"]), np.linalg.norm(yd["v_TC_C"])))
-    return np.array(log, dtype=float), classes
+    log = np.column_stack([r["time"], err(v("estimator.r_CT_C_est"), v("dynamics.r_CT_C")),
+                           [np.degrees(angle_between(a, b)) for a, b in zip(v("estimator.q_TC_est", 4),
+                                                                            v("dynamics.q_TC", 4))],
+                           r["estimator.est_valid"], err(v("estimator.omega_IT_T_est"), v("dynamics.omega_IT_T")),
+                           err(v("estimator.v_TC_C_est"), v("dynamics.v_TC_C")),
+                           [np.linalg.norm(x) for x in v("dynamics.v_TC_C")]])
+    return log, classes.seen
 
 
 @pytest.fixture(scope="module")
