@@ -9,7 +9,9 @@ Lambertian face lit head-on by the sun has radiance 1 (see
 The wrinkles and the albedo mottling are procedural functions of the surface
 point in {T} (:mod:`rpo.renderer.shading`), so the texture is fixed to the target,
 moves with it, and is the same seen from both cameras: that is what lets SAD
-stereo match it (MEASUREMENTS.md: 24 % valid untextured, ~79 % textured).
+stereo match it: without wrinkles and mottling the default stereo matches
+40 % of the target's pixels instead of 91 % (measured in docs/blocks/vision.md,
+with bench/bench_stereo_texture.py).
 """
 
 from __future__ import annotations
