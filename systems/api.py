@@ -234,7 +234,7 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
     if unknown:
         raise SystemStructureError(f"unknown run option(s) {unknown} (known: {sorted(_RUN_OPTION_NAMES)})",
                                    "rpo.run")
-    report = _report_for(structure.name) if want_report else None
+    report = scenario_report(structure.name) if want_report else None
     watchers = report.observers(structure) if report else []
     out_dir = Path(out) if out is not None else None
     run_options = RunOptions(stop_time=stop_time, out_dir=out_dir, observers=(*watchers, *observers), **options)
@@ -251,11 +251,11 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
 _RUN_OPTION_NAMES = {f.name for f in fields(RunOptions)} - {"stop_time", "out_dir", "observers"}
 
 
-def _report_for(name: str):
-    # the one import site of the report registry
+def scenario_report(system_name: str):
+    """The report registered for a system name, or None (the one import site of the registry)."""
     from rpo.systems.reports.registry import report_for
 
-    return report_for(name)
+    return report_for(system_name)
 
 
 def _write_report(report, structure: SystemStructure, raw, out_dir: Path | None, watchers) -> dict:

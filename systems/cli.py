@@ -18,12 +18,15 @@ from typing import Any
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+from rpo.fmus.locations import use_user_numba_cache  # noqa: E402  (standard library only)
+
+use_user_numba_cache()  # installed: numba's cache beside the code would be inside site-packages
+
 from rpo.errors import RpoError  # noqa: E402
 
-REPO = Path(__file__).resolve().parent.parent
 SYSTEMS = Path(__file__).resolve().parent
-# the main job first: ``rpo run`` with no system runs the first one that exists
-DEFAULT_SYSTEMS = ("proximity.ssd", "motion_estimation.ssd", "free_drift.ssd")
+# the main job first: ``rpo run`` with no system runs the first one shipped
+DEFAULT_SYSTEMS = ("proximity", "motion_estimation", "free_drift")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -46,13 +49,16 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rpo", description="rpo-cosim: vision-based proximity operations co-simulation")
     sub = parser.add_subparsers(metavar="COMMAND")
 
-    p = sub.add_parser("build", help="build the FMUs into build/fmus/")
+    p = sub.add_parser("build", help="build the FMUs (build/fmus/ in a checkout, else the user cache)")
     p.add_argument("names", nargs="*", help="only FMUs whose script name contains one of these")
-    p.add_argument("--out", type=Path, default=None, help="output folder (default build/fmus)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output folder (default $RPO_FMU_DIR, build/fmus in a checkout, else the user cache)")
     p.set_defaults(func=_cmd_build)
 
     p = sub.add_parser("run", help="run a system (.ssd or .ssp); default: the closed-loop manoeuvre")
-    p.add_argument("system", nargs="?", type=Path, help="system file (default: %s)" % " or ".join(DEFAULT_SYSTEMS))
+    p.add_argument("system", nargs="?", type=Path,
+                   help="system file or shipped name (default: %s)" % " or ".join(DEFAULT_SYSTEMS))
+    p.add_argument("--fmu-dir", type=Path, default=None, help="where the project's FMUs are built and loaded from")
     p.add_argument("--stop-time", type=float, default=None, help="end time [s] (default: the system's)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default out/<system>)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="COMP.VAR=VALUE",
@@ -66,6 +72,13 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of --drop")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("export", help="write a self-contained .ssp (FMUs inside) that libcosim also runs")
+    p.add_argument("system", type=Path, help="system file or shipped name")
+    p.add_argument("--out", type=Path, required=True, help="the .ssp archive to write")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="COMP.VAR=VALUE",
+                   help="bake a parameter value into the archive")
+    p.set_defaults(func=_cmd_export)
 
     p = sub.add_parser("info", help="variables of an FMU, or components and connections of a system")
     p.add_argument("path", type=Path)
@@ -82,49 +95,51 @@ def _parser() -> argparse.ArgumentParser:
 
 # -- build ---------------------------------------------------------------------
 def _cmd_build(args) -> int:
-    from rpo.fmus.build import DEFAULT_OUT, build_all
+    from rpo.systems.api import build_fmus
 
-    out = args.out or DEFAULT_OUT
-    for path in build_all(out, args.names or None):
+    for path in build_fmus(args.out, args.names or None):
         print(f"built {path}")
     return 0
 
 
-def ensure_fmus_built(structure) -> None:
+def ensure_fmus_built(structure, folder: Path | None = None) -> None:
     """Build the project's FMUs a system needs when missing or older than the code."""
-    from rpo.fmus.build import DEFAULT_OUT, build_all
+    from rpo.fmus.build import ensure_built
 
-    stale = [c for c in structure.components if c.fmu.parent.resolve() == DEFAULT_OUT.resolve()
-             and (not c.fmu.is_file() or c.fmu.stat().st_mtime < _source_mtime())]
-    if stale:
-        print(f"rpo: building FMUs into {DEFAULT_OUT} ...", file=sys.stderr)
-        build_all(DEFAULT_OUT)
+    for path in ensure_built([c.fmu for c in structure.components], folder):
+        print(f"rpo: built {path}", file=sys.stderr)
 
 
-def _source_mtime() -> float:
-    files = [f for pkg in ("blocks", "renderer", "fmus") for f in (REPO / pkg).rglob("*.py")]
-    return max((f.stat().st_mtime for f in files), default=0.0)
+def _cmd_export(args) -> int:
+    from rpo.systems.api import export, load_system
+
+    structure = load_system(args.system)
+    for item in args.sets:
+        _apply_set(structure, item)
+    print(f"rpo: exported {export(structure, args.out)}")
+    return 0
 
 
 # -- run -----------------------------------------------------------------------
 def _cmd_run(args) -> int:
+    from rpo.systems.master.options import RunOptions
     from rpo.systems.master.run import simulate_system
-    from rpo.systems.reports import report_for
-    from rpo.systems.ssp import read_system
+    from rpo.systems.api import scenario_report as report_for
+    from rpo.systems.api import load_system
 
-    path = args.system or next((SYSTEMS / n for n in DEFAULT_SYSTEMS if (SYSTEMS / n).is_file()), None)
-    structure = read_system(path)
+    path = args.system or _default_system()
+    structure = load_system(path, fmu_dir=args.fmu_dir)  # builds missing or stale FMUs
     for item in args.sets:
         _apply_set(structure, item)
-    ensure_fmus_built(structure)
     out = args.out or (Path("out") / Path(path).stem)
     report = report_for(structure.name)
     watchers = report.observers(structure) if report else []
     print(f"rpo: running {path} -> {out}/", file=sys.stderr)
     t0 = time.perf_counter()
-    result = simulate_system(structure, args.stop_time, output_interval=args.output_interval,
-                             algorithm=args.algorithm, out_dir=out, progress=not args.no_progress,
-                             observers=watchers, manipulators=_faults(args))
+    options = RunOptions(stop_time=args.stop_time, output_interval=args.output_interval,
+                         algorithm=args.algorithm, out_dir=out, progress=not args.no_progress,
+                         observers=tuple(watchers), manipulators=tuple(_faults(args)))
+    result = simulate_system(structure, options)
     print(f"rpo: {result.sim_time:.1f} s simulated in {time.perf_counter() - t0:.2f} s "
           f"({result.real_time_factor:.1f}x real time); results in {result.csv_path}")
     if report is not None:
@@ -138,9 +153,16 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _default_system() -> Path:
+    from rpo.systems.api import shipped_systems
+
+    shipped = shipped_systems()
+    return Path(next(n for n in DEFAULT_SYSTEMS if n in shipped))
+
+
 def _faults(args) -> list:
     from rpo.systems.errors import SystemStructureError
-    from rpo.systems.faults import Blackout, RandomDrops
+    from rpo.systems.master.manipulators import Blackout, RandomDrops
 
     faults = []
     try:
