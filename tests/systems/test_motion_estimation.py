@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rpo.systems.master.run import simulate_system
-from rpo.systems.motion_report import CONVERGED_S, motion_errors, motion_report
+from rpo.systems.reports.motion import CONVERGED_S, motion_errors, motion_report
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 

@@ -14,8 +14,8 @@ import pytest
 from rpo.renderer.camera import StereoRig
 from rpo.systems.faults import Blackout, RandomDrops
 from rpo.systems.master.run import simulate_system
-from rpo.systems.proximity_report import SETTLE_S, errors
-from rpo.systems.scenario_reports import vector
+from rpo.systems.reports.common import vector
+from rpo.systems.reports.proximity import SETTLE_S, errors
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 STOP = 300.0
@@ -83,7 +83,7 @@ def test_libcosim_runs_the_same_ssp_and_agrees(shipped, tmp_path):
 
 
 def test_report_writes_summary_and_figures(shipped, nominal, tmp_path):
-    from rpo.systems.proximity_report import proximity_report
+    from rpo.systems.reports.proximity import proximity_report
 
     summary = proximity_report(shipped("proximity"), nominal, tmp_path)
     for name in ("summary.txt", "summary.json", "fig11_path_T.png", "fig12_xyz_T.png", "fig13_fov.png"):
@@ -93,7 +93,7 @@ def test_report_writes_summary_and_figures(shipped, nominal, tmp_path):
 
 
 def test_report_of_a_run_shorter_than_the_settling_time(shipped, tmp_path):
-    from rpo.systems.proximity_report import proximity_report
+    from rpo.systems.reports.proximity import proximity_report
 
     short = simulate_system(shipped("proximity"), 10.0)
     summary = proximity_report(shipped("proximity"), short, tmp_path)  # judged over the whole run

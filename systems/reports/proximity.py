@@ -3,7 +3,7 @@
 Everything here is computed from the recorded results (truth from the
 dynamics FMU, guidance reference and θ_LOS from the controller, estimates
 from the estimator) plus, for Fig. 14, the left/right images grabbed during
-the run (:class:`ImageGrabber`).
+the run (:class:`~rpo.systems.reports.images.ImageGrabber`).
 """
 
 from __future__ import annotations
@@ -13,27 +13,10 @@ from pathlib import Path
 import numpy as np
 
 from rpo.blocks.frames import angle_between, dcm
-from rpo.systems.master.observers import Observer
-from rpo.systems.scenario_reports import figure, reliable_count, vector, write_summary
+from rpo.systems.reports.common import figure, reliable_count, vector, write_summary
+from rpo.systems.reports.images import grabbed_images
 
-FIG14_TIMES = (5.0, 450.0, 700.0, 750.0, 1000.0)
 SETTLE_S = 60.0  # the paper's transient; the error bounds apply after it
-
-
-class ImageGrabber(Observer):
-    """Keep the camera's image strings produced by the steps that start at given times."""
-
-    def __init__(self, component: str = "camera", times=FIG14_TIMES, step: float = 5.0) -> None:
-        self.component, self.step = component, step
-        self.wanted = {round(t / step) * step for t in times}
-        self.images: dict[float, tuple[str, str]] = {}
-
-    def on_step(self, component, t_end, slave):
-        t_start = round(t_end - self.step, 6)
-        if component == self.component and any(abs(t_start - w) < 1e-6 for w in self.wanted):
-            left, right = slave.get_typed("String", [slave.vr("img_left"), slave.vr("img_right")])
-            self.images[t_start] = (left.decode() if isinstance(left, bytes) else left,
-                                    right.decode() if isinstance(right, bytes) else right)
 
 
 def chaser_in_T(samples: np.ndarray, prefix: str = "dynamics") -> np.ndarray:
@@ -89,10 +72,27 @@ def proximity_report(structure, result, out_dir: Path, images: dict | None = Non
     _fig12(e, out_dir)
     _fig13(s, structure, out_dir)
     if images:
-        from rpo.systems.fig14 import fig14
+        from rpo.systems.reports.fig14 import fig14  # the estimator's stereo and ICP: only with images
 
         fig14(structure, s, images, out_dir / "fig14_images.png")
     return summary
+
+
+def proximity_system_report(structure, result, out_dir: Path, observers=()) -> None:
+    """The registered writer: :func:`proximity_report` with the images the observers kept.
+
+    Parameters
+    ----------
+    structure : SystemStructure
+        The system run.
+    result : RunResult
+        Its recorded results.
+    out_dir : Path
+        Output folder.
+    observers : sequence, optional
+        The run's observers; the first with ``images`` gives Fig. 14.
+    """
+    proximity_report(structure, result, out_dir, grabbed_images(observers))
 
 
 def _fig11(e, out_dir: Path) -> None:
@@ -124,7 +124,7 @@ def _fig12(e, out_dir: Path) -> None:
 
 
 def _fig13(s, structure, out_dir: Path) -> None:
-    from rpo.renderer.camera import StereoRig
+    from rpo.blocks.scene.rig import StereoRig
 
     rig = StereoRig(**_rig_params(structure))
     uv, _, depth = rig.project(vector(s, "dynamics.r_CT_C"))

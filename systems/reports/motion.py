@@ -13,12 +13,26 @@ from pathlib import Path
 import numpy as np
 
 from rpo.blocks.frames import angle_between, canonical
-from rpo.systems.scenario_reports import figure, reliable_count, vector, write_summary
+from rpo.systems.reports.common import figure, reliable_count, vector, write_summary
+from rpo.systems.reports.images import grabbed_images
 
 CONVERGED_S = 20.0
 
 
 def motion_errors(s: np.ndarray) -> dict[str, np.ndarray]:
+    """Estimated vs true attitude and position over a run.
+
+    Parameters
+    ----------
+    s : structured ndarray
+        Recorded results with the estimator's and the dynamics' poses.
+
+    Returns
+    -------
+    dict
+        ``t`` [s], ``att_deg`` (angle between estimated and true ``q_TC``
+        [deg]), ``pos_m`` (``|r_CT_C_est - r_CT_C|`` [m]) and the series.
+    """
     t = s["time"]
     q_est, q_true = vector(s, "estimator.q_TC_est", 4), vector(s, "dynamics.q_TC", 4)
     r_est, r_true = vector(s, "estimator.r_CT_C_est"), vector(s, "dynamics.r_CT_C")
@@ -28,6 +42,24 @@ def motion_errors(s: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def motion_report(structure, result, out_dir: Path, images: dict | None = None) -> dict:
+    """Write summary.txt/.json, Fig. 8 and (with images) Fig. 7 into ``out_dir``.
+
+    Parameters
+    ----------
+    structure : SystemStructure
+        The system run.
+    result : RunResult
+        Its recorded results.
+    out_dir : Path
+        Output folder.
+    images : dict, optional
+        Start time [s] -> (left, right) image strings grabbed during the run.
+
+    Returns
+    -------
+    dict
+        The summary rows.
+    """
     s = result.samples
     e = motion_errors(s)
     converged = CONVERGED_S if e["t"][-1] > 2 * CONVERGED_S else 0.0  # a short run: judge all of it
@@ -46,11 +78,28 @@ def motion_report(structure, result, out_dir: Path, images: dict | None = None) 
     write_summary(out_dir, f"motion estimation of a tumbling target ({structure.name})", summary)
     _fig8(e, out_dir)
     if images:
-        from rpo.systems.fig14 import fig14
+        from rpo.systems.reports.fig14 import fig14  # the estimator's stereo and ICP: only with images
 
         fig14(structure, s, images, out_dir / "fig7_icp_matches.png",
               title="Fig. 7: ICP on the image series, measured points (blue) and model points after ICP (red)")
     return summary
+
+
+def motion_estimation_report(structure, result, out_dir: Path, observers=()) -> None:
+    """The registered writer: :func:`motion_report` with the images the observers kept.
+
+    Parameters
+    ----------
+    structure : SystemStructure
+        The system run.
+    result : RunResult
+        Its recorded results.
+    out_dir : Path
+        Output folder.
+    observers : sequence, optional
+        The run's observers; the first with ``images`` gives Fig. 7.
+    """
+    motion_report(structure, result, out_dir, grabbed_images(observers))
 
 
 def _stats(x: np.ndarray) -> list[float]:

@@ -19,7 +19,7 @@ from rpo.blocks.estimator.block import VisionEstimatorBlock
 from rpo.blocks.estimator.registration import register
 from rpo.blocks.estimator.stereo import stereo_points
 from rpo.blocks.frames import dcm
-from rpo.systems.scenario_reports import figure, vector
+from rpo.systems.reports.common import figure, vector
 
 
 def overlay_points(block: VisionEstimatorBlock, left: str, right: str, q_TC0: np.ndarray,
