@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from rpo.blocks.constants import R_E, mean_motion
 from rpo.fmus.build import DEFAULT_OUT
 from rpo.systems.ssp import write_ssd
 from rpo.systems.structure import SystemStructure
@@ -41,7 +42,7 @@ def free_drift() -> SystemStructure:
 
 
 # -- the closed-loop manoeuvre (paper section 3.3) ------------------------------
-N_ORBIT = (3.986004418e14 / (6378137.0 + 500e3) ** 3) ** 0.5  # mean motion of the 500 km orbit [rad/s]
+N_ORBIT = mean_motion(R_E + 500e3)  # mean motion of the 500 km orbit [rad/s]
 I_T = [1300.0, 0.0, 0.0, 0.0, 1700.0, 0.0, 0.0, 0.0, 2000.0]
 I_T_NOTE = ("target inertia [kg m2]: a 3.0x2.5x2.0 m bus of ~1500 kg with paddle and antenna "
             "(uniform box ~1300/1700/2000); the paper gives none")

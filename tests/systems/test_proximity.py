@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rpo.renderer.camera import StereoRig
+from rpo.blocks.scene.rig import StereoRig
 from rpo.systems.faults import Blackout, RandomDrops
 from rpo.systems.master.run import simulate_system
 from rpo.systems.reports.common import vector
