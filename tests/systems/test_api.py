@@ -102,3 +102,17 @@ def test_exported_ssp_runs_alike_here_and_in_libcosim(shipped, tmp_path):
 def test_export_wants_an_ssp_name(tmp_path):
     with pytest.raises(SystemStructureError, match="export writes an .ssp archive, got 'x.ssd'"):
         rpo.export("free_drift", tmp_path / "x.ssd")
+
+
+@pytest.mark.fmu
+def test_rpo_export_command_writes_the_archive(shipped, tmp_path):
+    import subprocess
+
+    shipped("free_drift")
+    cmd = [sys.executable, "-m", "rpo.systems.cli", "export", "free_drift", "--out", str(tmp_path / "fd.ssp")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "resources/RpoDynamics.fmu" in zipfile.ZipFile(tmp_path / "fd.ssp").namelist()
+    bad = subprocess.run(cmd[:4] + ["nope", "--out", str(tmp_path / "x.ssp")], capture_output=True, text=True,
+                         timeout=120)
+    assert bad.returncode == 2 and "rpo: error: load_system: no system file or shipped system named 'nope'" in bad.stderr
