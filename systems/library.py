@@ -51,8 +51,48 @@ THRUST_NOTE = ("50 mN per axis (cold-gas class for a 3.59 kg microsat): 0.014 m/
                "gravity-gradient 3 n^2 r at 18 m; the same value in dynamics and controller")
 
 
+# what each component is given in the manoeuvre, with why (truth_loop reuses the plant and controller)
+PROXIMITY_DYNAMICS = {
+    "r_TC_H0": ([0.0, 18.0, 0.0], "start at the station-keeping point [0,18,0] m of Table 1 ({T} = {H} at t0)"),
+    "v_TC_H0": ([18.0 * N_ORBIT, 0.0, 0.0], "at rest in {T}: the target is inertially fixed, so in the "
+                                             "rotating {H} the chaser moves at -n x r = [18 n, 0, 0] m/s"),
+    "q_TH0": ([0.0, 0.0, 0.0, 1.0], "target axes along Hill axes at t0"),
+    "omega_IT_T0": ([0.0, 0.0, 0.0], "the paper's target does not rotate (inertially fixed)"),
+    "I_T": (I_T, I_T_NOTE),
+    "q_CT0": ([0.0, 0.0, 0.0, 1.0], "chaser axes along the target's: the boresight -Y_C looks at the target"),
+    "m_C": (3.59, "chaser mass, paper Table 2"),
+    "thrust_max": ([THRUST_MAX] * 3, THRUST_NOTE),
+    "sun_H0": ([0.0, 1.0, 0.0], "Sun toward +Y_T: sunlight travels along -Y_T (paper section 3.3), behind the camera"),
+}
+CAMERA = {"seed": (1, "read-noise seed of the run")}
+PROXIMITY_ESTIMATOR = {
+    "altitude_m": (500e3, "same orbit as the dynamics: the CW mean motion of the position filter"),
+    "I_T": (I_T, "same inertia as the dynamics (Euler's equations of the attitude filter)"),
+    "m_C": (3.59, "chaser mass: known thrust F/m drives the position filter"),
+    "r_CT_C0": ([0.0, -18.0, 0.0], "expected pose at the first image: the station-keeping point"),
+    "q_TC0": ([0.0, 0.0, 0.0, 1.0], "expected relative attitude at the first image"),
+    "v_TC_H0": ([18.0 * N_ORBIT, 0.0, 0.0], "velocity guess: at rest in {T}"),
+    "latency_s": (0.0, "image-processing latency; the paper's lab took 7-16 s, set e.g. 2.0 to study it"),
+}
+PROXIMITY_CONTROLLER = {
+    "m_C": (3.59, "chaser mass, paper Table 2 (eq. 6)"),
+    "thr_F_max": (THRUST_MAX, THRUST_NOTE),
+}
+
+
 def proximity(stop_time: float = 1000.0) -> SystemStructure:
-    """Dynamics, camera, estimator and controller in the loop (paper Fig. 4, §3.3)."""
+    """Dynamics, camera, estimator and controller in the loop (paper Fig. 4, §3.3).
+
+    Parameters
+    ----------
+    stop_time : float
+        End of the run [s].
+
+    Returns
+    -------
+    SystemStructure
+        The system written as ``systems/proximity.ssd``.
+    """
     s = SystemStructure("proximity", base_step=0.1, stop_time=stop_time)
     # declaration order = Gauss-Seidel stepping order: the camera samples the plant at t,
     # the estimate and command follow in the same tick, the dynamics applies it over [t, t+h]
@@ -64,32 +104,46 @@ def proximity(stop_time: float = 1000.0) -> SystemStructure:
     dyn = s.add("dynamics", FMU["dynamics"], 0.1)
     s.initialization_order = ["dynamics", "camera", "estimator", "controller"]
     _set(dyn, ORBIT)
-    _set(dyn, {
-        "r_TC_H0": ([0.0, 18.0, 0.0], "start at the station-keeping point [0,18,0] m of Table 1 ({T} = {H} at t0)"),
-        "v_TC_H0": ([18.0 * N_ORBIT, 0.0, 0.0], "at rest in {T}: the target is inertially fixed, so in the "
-                                                 "rotating {H} the chaser moves at -n x r = [18 n, 0, 0] m/s"),
-        "q_TH0": ([0.0, 0.0, 0.0, 1.0], "target axes along Hill axes at t0"),
-        "omega_IT_T0": ([0.0, 0.0, 0.0], "the paper's target does not rotate (inertially fixed)"),
-        "I_T": (I_T, I_T_NOTE),
-        "q_CT0": ([0.0, 0.0, 0.0, 1.0], "chaser axes along the target's: the boresight -Y_C looks at the target"),
-        "m_C": (3.59, "chaser mass, paper Table 2"),
-        "thrust_max": ([THRUST_MAX] * 3, THRUST_NOTE),
-        "sun_H0": ([0.0, 1.0, 0.0], "Sun toward +Y_T: sunlight travels along -Y_T (paper section 3.3), behind the camera"),
-    })
-    _set(cam, {"seed": (1, "read-noise seed of the run")})
-    _set(est, {
-        "altitude_m": (500e3, "same orbit as the dynamics: the CW mean motion of the position filter"),
-        "I_T": (I_T, "same inertia as the dynamics (Euler's equations of the attitude filter)"),
-        "m_C": (3.59, "chaser mass: known thrust F/m drives the position filter"),
-        "r_CT_C0": ([0.0, -18.0, 0.0], "expected pose at the first image: the station-keeping point"),
-        "q_TC0": ([0.0, 0.0, 0.0, 1.0], "expected relative attitude at the first image"),
-        "v_TC_H0": ([18.0 * N_ORBIT, 0.0, 0.0], "velocity guess: at rest in {T}"),
-        "latency_s": (0.0, "image-processing latency; the paper's lab took 7-16 s, set e.g. 2.0 to study it"),
-    })
-    _set(ctl, {
-        "m_C": (3.59, "chaser mass, paper Table 2 (eq. 6)"),
-        "thr_F_max": (THRUST_MAX, THRUST_NOTE),
-    })
+    _set(dyn, PROXIMITY_DYNAMICS)
+    _set(cam, CAMERA)
+    _set(est, PROXIMITY_ESTIMATOR)
+    _set(ctl, PROXIMITY_CONTROLLER)
+    _connect_vision(s)
+    for name in ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T"):
+        s.connect(f"estimator.{name}_est", f"controller.{name}")
+    s.connect("estimator.est_valid", "controller.est_valid")
+    _close_control_loop(s)
+    return s
+
+
+def truth_loop(stop_time: float = 1000.0) -> SystemStructure:
+    """Dynamics and controller with true states (no vision): the design loop of issue 4.
+
+    Parameters
+    ----------
+    stop_time : float
+        End of the run [s].
+
+    Returns
+    -------
+    SystemStructure
+        The system written as ``systems/truth_loop.ssd``: the plant and
+        controller parameters of :func:`proximity`.
+    """
+    s = SystemStructure("truth_loop", base_step=0.1, stop_time=stop_time)
+    dyn = s.add("dynamics", FMU["dynamics"], 0.1)
+    ctl = s.add("controller", FMU["controller"], 0.1)
+    _set(dyn, ORBIT)
+    _set(dyn, PROXIMITY_DYNAMICS)
+    _set(ctl, PROXIMITY_CONTROLLER)
+    for name in ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T"):
+        s.connect(f"dynamics.{name}", f"controller.{name}")  # truth instead of estimates: the design switch
+    _close_control_loop(s)
+    return s
+
+
+def _connect_vision(s: SystemStructure) -> None:
+    """Plant -> camera -> estimator, and the plant's attitude, gyro and thrust to the estimator."""
     for name in ("r_CT_C", "q_TC", "sun_C"):
         s.connect(f"dynamics.{name}", f"camera.{name}")
     for name in ("img_left", "img_right", "frame_count", "t_capture"):
@@ -97,29 +151,13 @@ def proximity(stop_time: float = 1000.0) -> SystemStructure:
     for name in ("q_CI", "q_HI", "omega_gyro_C"):
         s.connect(f"dynamics.{name}", f"estimator.{name}")
     s.connect("dynamics.F_applied_C", "estimator.F_C")  # the thrust actually applied (known to the chaser)
-    for name in ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T"):
-        s.connect(f"estimator.{name}_est", f"controller.{name}")
-    s.connect("estimator.est_valid", "controller.est_valid")
+
+
+def _close_control_loop(s: SystemStructure) -> None:
+    """Gyro rate into the controller, its force and torque back into the plant."""
     s.connect("dynamics.omega_gyro_C", "controller.omega_IC_C")
     for name in ("F_C", "T_C"):
         s.connect(f"controller.{name}", f"dynamics.{name}")
-    return s
-
-
-def truth_loop(stop_time: float = 1000.0) -> SystemStructure:
-    """Dynamics and controller with true states (no vision): the design loop of issue 4."""
-    s = SystemStructure("truth_loop", base_step=0.1, stop_time=stop_time)
-    dyn = s.add("dynamics", FMU["dynamics"], 0.1)
-    ctl = s.add("controller", FMU["controller"], 0.1)
-    prox = proximity()
-    dyn.params, dyn.notes = dict(prox.component("dynamics").params), dict(prox.component("dynamics").notes)
-    ctl.params, ctl.notes = dict(prox.component("controller").params), dict(prox.component("controller").notes)
-    for name in ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T"):
-        s.connect(f"dynamics.{name}", f"controller.{name}")  # truth instead of estimates: the design switch
-    s.connect("dynamics.omega_gyro_C", "controller.omega_IC_C")
-    for name in ("F_C", "T_C"):
-        s.connect(f"controller.{name}", f"dynamics.{name}")
-    return s
 
 
 # -- motion estimation of a tumbling target (paper section 2.6, Fig. 7-8) ------------
@@ -127,7 +165,20 @@ TUMBLE = [0.008, -0.010, 0.012]  # rad/s, |omega| = 1.0 deg/s
 
 
 def motion_estimation(stop_time: float = 100.0, name: str = "motion_estimation") -> SystemStructure:
-    """Dynamics, camera and estimator; chaser held ~18.7 m from a tumbling target."""
+    """Dynamics, camera and estimator; chaser held ~18.7 m from a tumbling target.
+
+    Parameters
+    ----------
+    stop_time : float
+        End of the run [s].
+    name : str
+        System name (``motion_estimation_long`` reuses it over 600 s).
+
+    Returns
+    -------
+    SystemStructure
+        Scenario A of the paper (§2.6), written as ``systems/<name>.ssd``.
+    """
     s = SystemStructure(name, base_step=0.1, stop_time=stop_time)
     cam = s.add("camera", FMU["camera"], 5.0)
     est = s.add("estimator", FMU["estimator"], 0.5)
@@ -143,20 +194,14 @@ def motion_estimation(stop_time: float = 100.0, name: str = "motion_estimation")
                                              "looking at the target without control"),
         "sun_H0": ([0.3, 1.0, 0.4], "Sun behind and above the camera, off-axis: shading varies as it tumbles"),
     })
-    _set(cam, {"seed": (1, "read-noise seed of the run")})
+    _set(cam, CAMERA)
     _set(est, {
         "altitude_m": (500e3, "same orbit as the dynamics"),
         "I_T": (I_T, "same inertia as the dynamics"),
         "r_CT_C0": ([0.0, -18.7, 0.0], "expected pose at the first image"),
         "q_TC0": ([0.0, 0.0, 0.0, 1.0], "expected relative attitude at the first image"),
     })
-    for var in ("r_CT_C", "q_TC", "sun_C"):
-        s.connect(f"dynamics.{var}", f"camera.{var}")
-    for var in ("img_left", "img_right", "frame_count", "t_capture"):
-        s.connect(f"camera.{var}", f"estimator.{var}")
-    for var in ("q_CI", "q_HI", "omega_gyro_C"):
-        s.connect(f"dynamics.{var}", f"estimator.{var}")
-    s.connect("dynamics.F_applied_C", "estimator.F_C")
+    _connect_vision(s)
     return s
 
 
@@ -180,7 +225,18 @@ BUILDERS = {"free_drift": free_drift, "proximity": proximity, "truth_loop": trut
 
 
 def write_all(folder: Path = SYSTEMS) -> list[Path]:
-    """Write every shipped system into ``folder`` (FMU paths relative to it)."""
+    """Write every shipped system into ``folder`` (FMU paths relative to it).
+
+    Parameters
+    ----------
+    folder : path
+        Where the ``<name>.ssd`` files go (default: ``systems/``).
+
+    Returns
+    -------
+    list of Path
+        The files written, in :data:`BUILDERS` order.
+    """
     return [write_ssd(build(), Path(folder) / f"{name}.ssd") for name, build in BUILDERS.items()]
 
 
