@@ -58,7 +58,7 @@ def run(pairs, params: dict) -> tuple[dict[str, list[float]], float, float]:
         tic = time.perf_counter()
         y = est.initialize(t, u) if k == 0 else est.step(t, STEP, u)
         total = 1e3 * (time.perf_counter() - tic)
-        ms = est.last.timings_ms
+        ms = est.last_measurement.timings_ms
         for s in STAGES[:-1]:
             times[s].append(ms.get(s, 0.0))
         times["filters"].append(total - sum(ms.values()))

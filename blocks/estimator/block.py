@@ -96,9 +96,9 @@ class VisionEstimatorBlock(Block):
         """Reset the filters (uninitialised) and look at the pair present at ``t0``."""
         self.fusion = Fusion(self.fusion_config)
         self.fusion.start(t0)
-        self.last_frame = 0
+        self.last_frame_count = 0  # the camera's frame_count of the last pair measured (0: none yet)
         self.pending: list[ImageMeasurement] = []
-        self.last: ImageMeasurement | None = None
+        self.last_measurement: ImageMeasurement | None = None
         self.reliable = False
         self.last_reason = ""
         self.images = 0
@@ -129,15 +129,15 @@ class VisionEstimatorBlock(Block):
     def _cycle(self, t: float, dt: float, u: Mapping[str, Any]) -> None:
         u = self.coerce_inputs(u)
         inputs_ok = self._hold_inputs(u)
-        frame = u["frame_count"]
-        if frame is not None and frame != self.last_frame:
-            self.last_frame = frame
+        frame_count = u["frame_count"]
+        if frame_count is not None and frame_count != self.last_frame_count:
+            self.last_frame_count = frame_count
             self.pending.append(self._measure(t, u, inputs_ok))
         release = t + dt + 1e-9
         while self.pending and self.pending[0].t_capture + self.params["latency_s"] <= release:
             m = self.pending.pop(0)
             verdict = self.fusion.fuse(m)
-            self.last, self.reliable, self.images = m, verdict.reliable, self.images + 1
+            self.last_measurement, self.reliable, self.images = m, verdict.reliable, self.images + 1
             self.last_reason = verdict.reason
 
     def _hold_inputs(self, u: dict[str, Any]) -> bool:
@@ -174,7 +174,7 @@ class VisionEstimatorBlock(Block):
                    "P_diag": np.concatenate([np.full(3, p["sigma_r0"] ** 2), np.full(3, p["sigma_v0"] ** 2),
                                              np.full(3, p["sigma_att0"] ** 2), np.full(3, p["sigma_omega0"] ** 2)])}
             valid = False
-        m = self.last
+        m = self.last_measurement
         finite = m is not None and np.isfinite(m.residual)
         out.update(est_valid=valid, meas_reliable=bool(self.reliable),
                    n_points=int(m.n_points) if m else 0, n_model_points=int(m.n_model_points) if m else 0,

@@ -117,6 +117,8 @@ def test_valid_only_between_first_image_and_covariance_bound(pairs):
     for k in range(1, 12):
         y = est.step(0.5 * k, 0.5, _u(pairs["facing"], frame=1))
     assert not y["est_valid"]
+    # the same frame_count again is the same pair: measured once
+    assert y["images_processed"] == 1 and est.last_frame_count == 1
     assert np.sqrt(y["P_diag"][6]) > 0.2
 
 
