@@ -76,7 +76,21 @@ def sun_sensor_system(fmus: dict[str, Path], sigma: float = 0.0, stop_time: floa
 
 
 def columns(samples: np.ndarray, name: str, size: int) -> np.ndarray:
-    """The ``(n, size)`` array of a recorded vector ``"comp.var"``."""
+    """The ``(n, size)`` array of a recorded vector.
+
+    Parameters
+    ----------
+    samples : structured ndarray
+        ``RunResult.samples``: one field per recorded scalar (``"comp.var[i]"``).
+    name : str
+        The vector's base name, ``"comp.var"``.
+    size : int
+        Number of elements.
+
+    Returns
+    -------
+    (n, size) ndarray
+    """
     return np.column_stack([samples[f"{name}[{i}]"] for i in range(1, size + 1)])
 
 
