@@ -21,7 +21,7 @@ Rules (see :mod:`rpo.systems.master.scheduler` for the order):
   component has stepped (one step of delay on every edge);
 * ``end-of-step``: outputs of the step ``[t, t + k*h0]`` are published at the
   tick ``t + k*h0`` where that step ends (a slow component's result is not
-  seen before its step is over, as in libcosim's fixed-step algorithm).
+  seen before its step is over; one step of delay on every edge too).
 """
 
 from __future__ import annotations
