@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rpo.systems.master.options import RunOptions
 from rpo.systems.master.run import simulate_system
 from rpo.systems.reports.motion import CONVERGED_S, motion_errors, motion_report
 
@@ -15,7 +16,7 @@ pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 def run(shipped, tmp_path_factory):
     structure = shipped("motion_estimation")
     out = tmp_path_factory.mktemp("scenario_a")
-    result = simulate_system(structure, out_dir=out)
+    result = simulate_system(structure, RunOptions(out_dir=out))
     return structure, result, out
 
 

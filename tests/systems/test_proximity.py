@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from rpo.blocks.scene.rig import StereoRig
-from rpo.systems.faults import Blackout, RandomDrops
+from rpo.systems.master.manipulators import Blackout, RandomDrops
+from rpo.systems.master.options import RunOptions
 from rpo.systems.master.run import simulate_system
 from rpo.systems.reports.common import vector
 from rpo.systems.reports.proximity import SETTLE_S, errors
@@ -30,7 +31,7 @@ def in_fov(samples) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def nominal(shipped):
-    return simulate_system(shipped("proximity"), STOP, output_interval=0.5)
+    return simulate_system(shipped("proximity"), RunOptions(stop_time=STOP, output_interval=0.5))
 
 
 def test_position_error_within_half_a_metre_after_settling(nominal):
@@ -48,7 +49,8 @@ def test_target_stays_in_the_field_of_view(nominal):
 
 def test_robust_to_dropped_frames_and_a_blackout(shipped):
     drops, blackout = RandomDrops("camera", 0.2, seed=11), Blackout("camera", 100.0, 130.0)
-    r = simulate_system(shipped("proximity"), STOP, output_interval=0.5, manipulators=[drops, blackout])
+    r = simulate_system(shipped("proximity"), RunOptions(stop_time=STOP, output_interval=0.5,
+                                                             manipulators=(drops, blackout)))
     e = errors(r.samples)
     after = e["t"] >= SETTLE_S
     assert len(blackout.dropped) == 6 and len(drops.dropped) >= 5  # the faults really happened
@@ -71,7 +73,7 @@ def test_libcosim_runs_the_same_ssp_and_agrees(shipped, tmp_path):
     zipfile.ZipFile(ssp).extractall(folder)
     record = [f"dynamics.r_TC_H[{i}]" for i in (1, 2, 3)]
     theirs = run_libcosim(folder / "SystemStructure.ssd", stop, structure.base_step, record)
-    ours = simulate_system(structure, stop, record=["dynamics.r_TC_H"]).samples
+    ours = simulate_system(structure, RunOptions(stop_time=stop, record=["dynamics.r_TC_H"])).samples
     # libcosim hands a slow FMU's outputs over at the end of its step (each image reaches
     # the estimator 5 s after capture: control starts at 5 s, not 0 s) and delays every edge
     # by one step (Jacobi); the estimator fuses each image at its capture time. Measured:
@@ -95,6 +97,6 @@ def test_report_writes_summary_and_figures(shipped, nominal, tmp_path):
 def test_report_of_a_run_shorter_than_the_settling_time(shipped, tmp_path):
     from rpo.systems.reports.proximity import proximity_report
 
-    short = simulate_system(shipped("proximity"), 10.0)
+    short = simulate_system(shipped("proximity"), RunOptions(stop_time=10.0))
     summary = proximity_report(shipped("proximity"), short, tmp_path)  # judged over the whole run
     assert "max |position error| after 0 s [m]" in summary and summary["images processed"] == 2
