@@ -1,7 +1,5 @@
 """Where built FMUs and caches live: a checkout's ``build/`` or a per-user cache.
 
-Standard library only, so the command line can call it before numpy loads.
-
 In a checkout (an editable install, ``pyproject.toml`` beside ``fmus/``) the
 FMUs go to ``build/fmus/``, which the shipped ``.ssd`` files name as
 ``../build/fmus/X.fmu``. Installed into site-packages nothing may be written
@@ -10,8 +8,7 @@ next to the code: FMUs go to the per-user cache, one folder per version
 
 Precedence of the FMU folder: the ``folder`` argument, then ``$RPO_FMU_DIR``,
 then ``build/fmus/`` in a checkout, then ``<cache>/fmus/<version>``, where
-``<cache>`` is ``$RPO_CACHE_DIR``, else ``$XDG_CACHE_HOME/rpo-cosim``, else
-``~/.cache/rpo-cosim``.
+``<cache>`` is ``$RPO_CACHE_DIR``, else ``~/.cache/rpo-cosim``.
 """
 
 from __future__ import annotations
@@ -34,11 +31,14 @@ def in_checkout() -> bool:
 
 
 def cache_dir() -> Path:
-    """The per-user cache root (``$RPO_CACHE_DIR``, XDG, or ``~/.cache/rpo-cosim``)."""
+    """The per-user cache root: ``$RPO_CACHE_DIR``, else ``~/.cache/rpo-cosim``.
+
+    The same root as the renderer's numba kernel cache (``rpo.renderer._jit``),
+    which keeps numba's files out of site-packages too.
+    """
     if os.environ.get("RPO_CACHE_DIR"):
         return Path(os.environ["RPO_CACHE_DIR"]).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "rpo-cosim"
+    return Path.home() / ".cache" / "rpo-cosim"
 
 
 def fmu_dir(folder: str | Path | None = None) -> Path:
@@ -63,12 +63,3 @@ def fmu_dir(folder: str | Path | None = None) -> Path:
         return SHIPPED_FMU_DIR
     return cache_dir() / "fmus" / rpo.__version__
 
-
-def use_user_numba_cache() -> None:
-    """Send numba's kernel cache to the user cache when installed (unless set).
-
-    numba writes its cache beside the source file by default, which would be
-    inside site-packages; a checkout keeps numba's default.
-    """
-    if not in_checkout():
-        os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_dir() / "numba"))

@@ -18,10 +18,6 @@ from typing import Any
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from rpo.fmus.locations import use_user_numba_cache  # noqa: E402  (standard library only)
-
-use_user_numba_cache()  # installed: numba's cache beside the code would be inside site-packages
-
 from rpo.errors import RpoError  # noqa: E402
 
 SYSTEMS = Path(__file__).resolve().parent

@@ -12,7 +12,7 @@ from rpo.fmus import build, locations
 
 @pytest.fixture
 def clean_env(monkeypatch):
-    for name in ("RPO_FMU_DIR", "RPO_CACHE_DIR", "XDG_CACHE_HOME"):
+    for name in ("RPO_FMU_DIR", "RPO_CACHE_DIR"):
         monkeypatch.delenv(name, raising=False)
     return monkeypatch
 
@@ -34,14 +34,6 @@ def test_installed_uses_the_versioned_user_cache(clean_env, tmp_path):
     assert locations.fmu_dir() == tmp_path / ".cache" / "rpo-cosim" / "fmus" / rpo.__version__
     clean_env.setenv("RPO_CACHE_DIR", str(tmp_path / "c"))
     assert locations.fmu_dir() == tmp_path / "c" / "fmus" / rpo.__version__
-
-
-def test_numba_cache_leaves_site_packages_alone(clean_env, tmp_path):
-    clean_env.delenv("NUMBA_CACHE_DIR", raising=False)
-    clean_env.setenv("RPO_CACHE_DIR", str(tmp_path))
-    clean_env.setattr(locations, "in_checkout", lambda: False)
-    locations.use_user_numba_cache()
-    assert os.environ["NUMBA_CACHE_DIR"] == str(tmp_path / "numba")
 
 
 @pytest.mark.parametrize("age, rebuilt", [(-10.0, True), (+10.0, False)])
