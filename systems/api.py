@@ -227,13 +227,13 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
     """
     from rpo.systems.master.run import simulate_system
 
-    want_report = options.pop("report", True)
-    structure = load_system(system, fmu_dir=options.pop("fmu_dir", None))
-    _apply(structure, set or {})
+    want_report, fmu_dir = options.pop("report", True), options.pop("fmu_dir", None)
     unknown = sorted(k for k in options if k not in _RUN_OPTION_NAMES)
-    if unknown:
+    if unknown:  # before any FMU is built
         raise SystemStructureError(f"unknown run option(s) {unknown} (known: {sorted(_RUN_OPTION_NAMES)})",
                                    "rpo.run")
+    structure = load_system(system, fmu_dir=fmu_dir)
+    _apply(structure, set or {})
     report = scenario_report(structure.name) if want_report else None
     watchers = report.observers(structure) if report else []
     out_dir = Path(out) if out is not None else None
