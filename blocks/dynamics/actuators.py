@@ -29,6 +29,24 @@ def saturate_force(F_C: Vec, F_max: Vec) -> Vec:
             min(max(F_C[2], -F_max[2]), F_max[2]))
 
 
+def scale_force(F_C: Vec, scale: Vec) -> Vec:
+    """Thrust delivered by thrusters with a per-axis scale factor error.
+
+    Parameters
+    ----------
+    F_C : tuple of 3 float
+        Force after the per-axis limit, in {C} [N].
+    scale : tuple of 3 float
+        Delivered over commanded thrust per {C} axis [1] (1: nominal).
+
+    Returns
+    -------
+    tuple of 3 float
+        Delivered force in {C} [N], ``scale * F_C`` element by element.
+    """
+    return (F_C[0] * scale[0], F_C[1] * scale[1], F_C[2] * scale[2])
+
+
 def wheel_torque(T_C: Vec, h_C: Vec, T_max: Vec, h_max: Vec, dt: float) -> Vec:
     """Torque the wheels can apply to the body over ``dt``.
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from rpo.blocks import frames
 from rpo.blocks.constants import R_E
-from rpo.blocks.dynamics.actuators import saturate_force, wheel_torque
+from rpo.blocks.dynamics.actuators import saturate_force, scale_force, wheel_torque
 from rpo.blocks.dynamics.attitude import inertia_problems, inertia_tuples
 from rpo.blocks.dynamics.orbit import elements_to_inertial, hill_frame, hill_to_inertial, j2_acceleration
 from rpo.blocks.dynamics.propagator import ZERO3, Model, rk4_step
@@ -65,6 +65,7 @@ class DynamicsBlock(Block):
         I_C, I_C_inv = inertia_tuples(p["I_C"])
         self.model = Model(bool(p["j2_on"]), 1.0 / p["m_C"], I_T, I_T_inv, I_C, I_C_inv)
         self._F_max = tuple(p["thrust_max"].tolist())
+        self._F_scale = tuple(p["thrust_scale"].tolist())
         self._T_max = tuple(p["wheel_torque_max"].tolist())
         self._h_max = tuple(p["wheel_h_max"].tolist())
         self.x: tuple[float, ...] = ()
@@ -106,7 +107,9 @@ class DynamicsBlock(Block):
             raise PortError(f"{SPEC.name} at t={t:.6g} s: step size must be >= 0, got {dt!r}")
         n = max(1, math.ceil(dt / self.params["max_step_s"] - 1e-9))
         h = dt / n
-        F = saturate_force(F_cmd, self._F_max)
+        # a thruster's scale error scales its limit too: clip to the nominal limit, then scale
+        # (x * 1.0 is exact, so the default is bit-identical to no scale factor)
+        F = scale_force(saturate_force(F_cmd, self._F_max), self._F_scale)
         x, m, h_max = self.x, self.model, self._h_max
         taus = []
         for _ in range(n):

@@ -29,7 +29,7 @@ SPEC = BlockSpec(
         Port("sun_T", "1", 3, "unit vector from the target toward the Sun, in {T}"),
         Port("omega_gyro_C", "rad/s", 3, "gyro-measured chaser rate in {C}: true + bias + white noise"),
         Port("h_wheels_C", "N m s", 3, "reaction-wheel angular momenta along the {C} axes"),
-        Port("F_applied_C", "N", 3, "thrust applied over the last step, in {C} (after saturation)"),
+        Port("F_applied_C", "N", 3, "thrust applied over the last step, in {C} (after saturation and thrust_scale)"),
         Port("T_applied_C", "N m", 3, "wheel torque on the body over the last step (mean), in {C}"),
     ),
     params=(
@@ -56,6 +56,8 @@ SPEC = BlockSpec(
         Param("I_C", "kg m2", 9, [0.040, 0, 0, 0, 0.035, 0, 0, 0, 0.045],
               "chaser inertia about its c.o.m. in {C}, wheels included, row-major 3x3"),
         Param("thrust_max", "N", 3, [0.05, 0.05, 0.05], "thrust limit per {C} axis", lower=0.0),
+        Param("thrust_scale", "1", 3, [1.0, 1.0, 1.0],
+              "thrust scale factor per {C} axis: applied = scale x saturated command (1: nominal)", lower=0.0),
         Param("wheel_torque_max", "N m", 3, [5e-3, 5e-3, 5e-3], "wheel torque limit per {C} axis", lower=0.0),
         Param("wheel_h_max", "N m s", 3, [0.05, 0.05, 0.05], "wheel momentum limit per {C} axis", lower=0.0),
         Param("h_wheels_C0", "N m s", 3, _Z3, "wheel momenta at t0, in {C}"),

@@ -162,3 +162,24 @@ def test_rk4_matches_dop853_over_1200s():
     np.testing.assert_allclose(x[9:12], ref[9:12], atol=1e-11)
     assert (Rotation.from_quat(x[12:16]).inv() * Rotation.from_quat(ref[12:16])).magnitude() < 1e-10
     assert (Rotation.from_quat(x[19:23]).inv() * Rotation.from_quat(ref[19:23])).magnitude() < 1e-9
+
+
+def test_thrust_scale_scales_the_saturated_command():
+    """thrust_scale multiplies the clipped command: the limit scales with the thruster."""
+    u = {"F_C": [0.08, -0.02, 0.01]}  # x beyond thrust_max = 0.05 N, y and z within
+    _, outs = _run({"thrust_scale": [1.1, 0.9, 1.0]}, 1, u=u)
+    np.testing.assert_array_equal(outs[-1]["F_applied_C"], [0.05 * 1.1, -0.02 * 0.9, 0.01])
+    _, nominal = _run({}, 1, u=u)
+    np.testing.assert_array_equal(nominal[-1]["F_applied_C"], [0.05, -0.02, 0.01])
+
+
+def test_thrust_scale_equals_a_scaled_command_within_the_limit():
+    """A scale error on an unsaturated command moves the chaser as the scaled command does."""
+    scale = [1.05, 0.95, 1.02]
+    F = [0.01, -0.02, 0.015]
+    _, scaled = _run({**TUMBLE, "thrust_scale": scale}, 20, u={"F_C": F})
+    _, commanded = _run(TUMBLE, 20, u={"F_C": [f * s for f, s in zip(F, scale)]})
+    for name in ("r_TC_H", "v_TC_H", "F_applied_C"):
+        np.testing.assert_array_equal(scaled[-1][name], commanded[-1][name], err_msg=name)
+    _, unscaled = _run(TUMBLE, 20, u={"F_C": F})
+    assert not np.array_equal(scaled[-1]["v_TC_H"], unscaled[-1]["v_TC_H"])
