@@ -11,6 +11,8 @@ interpreter exit).
 from __future__ import annotations
 
 import shutil
+import tempfile
+import zipfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
@@ -20,6 +22,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 
+from rpo.systems.archives import check_archive
 from rpo.systems.errors import FmuStepError
 from rpo.systems.structure import Component
 
@@ -41,9 +44,18 @@ class Slave:
         md = read_model_description(str(component.fmu), validate=False)
         self.variables = {v.name: v for v in md.modelVariables}
         self.log: list[str] = []
-        self._dir = extract(str(component.fmu))
-        self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._dir,
-                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        with zipfile.ZipFile(component.fmu) as archive:  # read_model_description has opened it already
+            check_archive(archive, Path(component.fmu).name)
+        self._dir = tempfile.mkdtemp(prefix="rpo-fmu-")  # named: a leak would be easy to spot
+        try:
+            extract(str(component.fmu), unzipdir=self._dir)
+            self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._dir,
+                                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        except BaseException:
+            # a full disk, a missing binary or a wrong modelIdentifier fails here: there is no
+            # Slave to close, so the extracted folder goes now (SIGTERM/SIGINT included)
+            shutil.rmtree(self._dir, ignore_errors=True)
+            raise
         self._state = "loaded"
         self.t = 0.0
         self.steps = 0
