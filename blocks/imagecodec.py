@@ -62,6 +62,8 @@ def decode_image(text: str | bytes, name: str = "image") -> np.ndarray:
     PortError
         Empty, not base64, not a PNG, or not a grey image.
     """
+    if not isinstance(text, (str, bytes)):
+        raise PortError(f"{name}: expected an image string, got {type(text).__name__} {text!r:.40}")
     if isinstance(text, str):
         text = text.encode("ascii", errors="replace")
     if not text:
@@ -69,9 +71,9 @@ def decode_image(text: str | bytes, name: str = "image") -> np.ndarray:
     try:
         raw = base64.b64decode(text, validate=True)
     except (binascii.Error, ValueError) as exc:
-        raise PortError(f"{name}: not base64 text ({len(text)} bytes): {exc}") from None
+        raise PortError(f"{name}: not base64 text ({len(text)} bytes, starting {text[:16]!r}): {exc}") from None
     if not raw.startswith(_PNG_MAGIC):
-        raise PortError(f"{name}: decoded {len(raw)} bytes are not a PNG (bad signature)")
+        raise PortError(f"{name}: decoded {len(raw)} bytes are not a PNG (bad signature {raw[:8]!r})")
     img = cv2.imdecode(np.frombuffer(raw, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise PortError(f"{name}: corrupt PNG ({len(raw)} bytes), OpenCV could not decode it")

@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import shutil
 import tempfile
+import zipfile
 from importlib import import_module
 from pathlib import Path
 from typing import Iterable, Sequence
 
+from lxml import etree
 from pythonfmu.builder import FmuBuilder
 
 import rpo
@@ -50,7 +52,21 @@ def build_fmu(script: Path, out_dir: Path | None = None, extra_files: Sequence[P
         req = Path(tmp) / "requirements.txt"
         req.write_text("\n".join(REQUIREMENTS) + "\n")
         files = [req, _stage_rpo(Path(tmp)), *map(Path, extra_files)]
-        return Path(FmuBuilder.build_FMU(script, dest=out_dir, project_files=files))
+        return _stamp_guid(Path(FmuBuilder.build_FMU(script, dest=out_dir, project_files=files)))
+
+
+def _stamp_guid(fmu: Path) -> Path:
+    """Write the FMU's GUID into ``resources/guid.txt``.
+
+    pythonfmu's library ignores the GUID ``fmi2Instantiate`` is given, so
+    the master compares this stamp with ``modelDescription.xml`` instead
+    (``rpo.systems.fmu_check``): an edited or swapped description is refused.
+    """
+    with zipfile.ZipFile(fmu) as archive:
+        guid = etree.fromstring(archive.read("modelDescription.xml")).get("guid")
+    with zipfile.ZipFile(fmu, "a", compression=zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("resources/guid.txt", guid + "\n")
+    return fmu
 
 
 def _stage_rpo(tmp: Path) -> Path:

@@ -276,8 +276,7 @@ def _write_report(report, structure: SystemStructure, raw, out_dir: Path | None,
 def _apply(structure: SystemStructure, values: Mapping[str, Any]) -> None:
     for target, value in values.items():
         if isinstance(value, (list, tuple, np.ndarray)):
-            for i, v in enumerate(np.asarray(value).ravel().tolist(), start=1):
-                structure.set(f"{target}[{i}]", v)
+            structure.set_vector(target, np.asarray(value).ravel().tolist())  # length checked
         else:
             structure.set(target, value.item() if isinstance(value, np.generic) else value)
 

@@ -11,7 +11,6 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 # Before numpy loads: scipy's bundled OpenBLAS slows small-matrix calls 5-100x on a
 # 2-core machine once numba's threads are busy; these loops are all small matrices.
@@ -180,22 +179,8 @@ def _apply_set(structure, item: str) -> None:
     target, sep, raw = item.partition("=")
     if not sep or "." not in target:
         raise SystemStructureError(f"--set expects COMP.VAR=VALUE, got {item!r}", "command line")
-    values = [_parse_value(v) for v in raw.split(",")]
-    if len(values) == 1:
-        structure.set(target, values[0])
-    else:
-        for i, v in enumerate(values, start=1):
-            structure.set(f"{target}[{i}]", v)
-
-
-def _parse_value(raw: str) -> Any:
-    raw = raw.strip()
-    if raw.lower() in ("true", "false"):
-        return raw.lower() == "true"
-    try:
-        return float(raw)
-    except ValueError:
-        return raw
+    # parsed by the variable's declared type: "abc" for a Real or "maybe" for a Boolean is refused here
+    structure.set_text(target.strip(), raw)
 
 
 # -- info ----------------------------------------------------------------------

@@ -32,3 +32,7 @@ class FmuStepError(RpoError, RuntimeError):
         self.component, self.t, self.status, self.log = component, t, status, list(log)
         reason = log[-1] if log else "no message from the FMU"
         super().__init__(f"{component} at t={t:.6g} s: {function} returned {status}: {reason}")
+
+
+class FmuFileError(SystemStructureError):
+    """An ``.fmu`` file cannot be loaded: not an FMU, corrupt or incomplete (all problems listed)."""

@@ -8,14 +8,15 @@ problem found is listed in one :class:`~systems.errors.SystemStructureError`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from fmpy import read_model_description
-
-from rpo.systems.errors import SystemStructureError
+from rpo.systems import values
+from rpo.systems.errors import FmuFileError, SystemStructureError
+from rpo.systems.fmu_check import check_fmu
 
 _STEP_RTOL = 1e-9  # a step is a multiple of the base step if k*h0 matches to this relative error
 
@@ -110,6 +111,61 @@ class SystemStructure:
         comp, var = _split(target)
         self.component(comp).params[var] = value
 
+    def set_vector(self, target: str, items: Any) -> None:
+        """Set every element of a vector ``"comp.var"`` (``var[1]``...) at once.
+
+        Raises
+        ------
+        SystemStructureError
+            Not a vector of the component's FMU, or ``items`` has another length.
+        """
+        comp, var = _split(target)
+        elements = self._elements(comp, var)
+        items = list(items)
+        if len(items) != len(elements):
+            raise SystemStructureError(f"{target} has {len(elements)} elements, got {len(items)} values {items!r}",
+                                       self.name)
+        self.component(comp).params.update(zip(elements, items))
+
+    def set_text(self, target: str, raw: str) -> None:
+        """Set ``"comp.var"`` from text, parsed by the variable's declared FMI type.
+
+        A vector takes a comma list with one value per element
+        (``dynamics.r_TC_H0`` = ``"0,18,0"``); a String takes the text as it is.
+
+        Raises
+        ------
+        SystemStructureError
+            Unknown variable, a value that is not of its type, or a wrong count.
+        """
+        comp, var = _split(target)
+        names = variables(self.component(comp).fmu)
+        try:
+            if var in names:
+                kind = names[var].type
+                if kind != "String" and "," in raw:
+                    raise ValueError(f"a scalar takes one value, got {raw!r}")
+                self.component(comp).params[var] = values.parse(kind, raw)
+                return
+            elements, parts = vector_elements(names, var), raw.split(",")
+            if not elements:
+                raise SystemStructureError(f"{comp}: unknown variable {var!r} (set to {raw!r})", self.name)
+            if len(parts) != len(elements):
+                raise ValueError(f"{len(elements)} elements, got {len(parts)} values in {raw!r}")
+            parsed = [values.parse(names[e].type, p) for e, p in zip(elements, parts)]
+        except SystemStructureError:
+            raise
+        except ValueError as exc:
+            raise SystemStructureError(f"{target}: {exc}", self.name) from None
+        self.component(comp).params.update(zip(elements, parsed))
+
+    def _elements(self, comp: str, var: str) -> list[str]:
+        fmu = self.component(comp).fmu
+        elements = vector_elements(variables(fmu), var)
+        if not elements:
+            raise SystemStructureError(f"{comp}: unknown vector variable {var!r} in {fmu.name}", self.name)
+        return elements
+
     # -- derived ------------------------------------------------------------
     def step_of(self, comp: Component) -> float:
         return self.base_step if comp.step is None else comp.step
@@ -122,8 +178,13 @@ class SystemStructure:
     def validate(self) -> None:
         """Check the whole system; raise one error listing every problem."""
         problems: list[str] = []
-        if not self.base_step > 0:
-            problems.append(f"base step must be > 0 s, got {self.base_step}")
+        if not (math.isfinite(self.base_step) and self.base_step > 0):
+            problems.append(f"base step must be a finite number > 0 s, got {self.base_step}")
+        if not math.isfinite(self.start_time):
+            problems.append(f"start time must be a finite number of seconds, got {self.start_time}")
+        elif self.stop_time is not None and not (math.isfinite(self.stop_time) and self.stop_time > self.start_time):
+            problems.append(f"stop time must be a finite number of seconds after the start time "
+                            f"{self.start_time} s, got {self.stop_time}")
         seen: set[str] = set()
         for comp in self.components:
             if comp.name in seen:
@@ -138,19 +199,24 @@ class SystemStructure:
             raise SystemStructureError(problems, self.name)
 
     def _component_problems(self, comp: Component) -> list[str]:
-        if not comp.fmu.is_file():
+        if not comp.fmu.exists():
             return [f"{comp.name}: FMU file not found: {comp.fmu}"]
+        try:
+            names = variables(comp.fmu)
+        except FmuFileError as exc:
+            return [f"{comp.name}: {exc}"]
         out = []
         step = self.step_of(comp)
         k = step / self.base_step if self.base_step > 0 else 0
-        if step <= 0 or abs(k - round(k)) > _STEP_RTOL * max(1.0, k) or round(k) < 1:
+        if not math.isfinite(step) or step <= 0 or abs(k - round(k)) > _STEP_RTOL * max(1.0, k) or round(k) < 1:
             out.append(f"{comp.name}: step {step} s is not a positive integer multiple of the base step {self.base_step} s")
-        names = variables(comp.fmu)
         for var, value in comp.params.items():
             if var not in names:
                 out.append(f"{comp.name}: unknown variable {var!r} (set to {value!r})")
             elif names[var].causality not in ("parameter", "input"):
                 out.append(f"{comp.name}.{var} is an {names[var].causality}, it cannot be set")
+            elif (why := values.problem(names[var].type, value)) is not None:
+                out.append(f"{comp.name}.{var} ({names[var].type}): {why}")
         return out
 
     def _connection_problems(self) -> list[str]:
@@ -191,13 +257,15 @@ def _split(dotted: str) -> tuple[str, str]:
 
 @lru_cache(maxsize=64)
 def _variables_cached(path: str, mtime: float) -> dict:
-    md = read_model_description(path, validate=False)
+    md = check_fmu(path)  # one line naming the file for anything that is not a whole FMU
     return {v.name: v for v in md.modelVariables}
 
 
 def variables(fmu: Path) -> dict:
     """FMI scalar variables of an FMU by name (cached per file and mtime)."""
     fmu = Path(fmu)
+    if not fmu.is_file():
+        check_fmu(fmu)  # raises the one-line FmuFileError (not found, a folder)
     return _variables_cached(str(fmu.resolve()), fmu.stat().st_mtime)
 
 

@@ -219,13 +219,17 @@ def load_target(path: str | Path, scale: float = 1.0, material: int = surf.MLI_G
     if not (np.isfinite(scale) and scale > 0):
         raise ParameterError(f"target mesh {path}: scale must be > 0, got {scale!r}")
     if not path.is_file():
-        raise MeshFileError(f"target mesh file not found: {path}")
+        what = "is a folder, not a mesh file" if path.is_dir() else "not found"
+        raise MeshFileError(f"target mesh file {what}: {path}")
     try:
         loaded = trimesh.load(path, force="mesh")
     except Exception as exc:  # trimesh raises many types for a bad file
-        raise MeshFileError(f"target mesh file {path} could not be read as a mesh: {exc}") from exc
+        reason = (str(exc).strip() or type(exc).__name__).splitlines()[0]  # one line, whatever trimesh says
+        raise MeshFileError(f"target mesh file {path} could not be read as a mesh: {reason}") from exc
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise MeshFileError(f"target mesh file {path} holds no triangles")
+    if not np.all(np.isfinite(loaded.vertices)):
+        raise MeshFileError(f"target mesh file {path} has non-finite vertex coordinates")
     mesh = loaded.copy()
     mesh.apply_scale(scale)
     return TargetModel(mesh, np.full(len(mesh.faces), material, dtype=np.int32), name=path.name)

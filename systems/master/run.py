@@ -41,11 +41,12 @@ import numpy as np
 
 from rpo.systems.errors import SystemStructureError
 from rpo.systems.master.algorithm import ALGORITHMS, FixedStepAlgorithm
+from rpo.systems.master.checks import check_manipulators, check_out_dir, run_grid
 from rpo.systems.master.connections import TYPES, Transfers
 from rpo.systems.master.manipulators import Manipulator
 from rpo.systems.master.observers import CsvWriter, MemoryRecorder, Observer, ProgressBar, SlaveView
 from rpo.systems.master.options import RunOptions
-from rpo.systems.master.scheduler import gauss_seidel_order, tick_count
+from rpo.systems.master.scheduler import gauss_seidel_order
 from rpo.systems.master.slaves import Slave, open_slaves
 from rpo.systems.structure import SystemStructure, vector_elements
 
@@ -115,14 +116,12 @@ def execute(system: Any, open_all: Callable[[list], ContextManager[dict[str, Any
     options : RunOptions
         As for :func:`simulate_system`.
     """
-    stop = system.stop_time if options.stop_time is None else options.stop_time
-    if stop is None:
-        raise SystemStructureError("no stop time given and none in the system file", system.name)
     if options.algorithm not in ALGORITHMS:
         raise SystemStructureError(f"algorithm must be one of {ALGORITHMS}, got {options.algorithm!r}", system.name)
     h0, t0 = system.base_step, system.start_time
-    n_ticks = _grid(t0, stop, h0, system.name)
-    k_out = _grid(0.0, options.output_interval, h0, "output interval") if options.output_interval else 1
+    n_ticks, k_out = run_grid(system, options)  # every outside value refused in one line, before loading
+    check_manipulators(system, options.manipulators)
+    check_out_dir(options.out_dir)
     decimation = {c.name: system.decimation(c) for c in system.components}
     memory = MemoryRecorder()
     csv_path = Path(options.out_dir) / "results.csv" if options.out_dir is not None else None
@@ -179,13 +178,6 @@ class _Hooks:
 
     def keep(self, name: str, t_start: float, t_end: float) -> bool:
         return not self.manipulators or all(m.keep_publish(name, t_start, t_end) for m in self.manipulators)
-
-
-def _grid(start: float, stop: float, step: float, what: str) -> int:
-    try:
-        return tick_count(start, stop, step)
-    except ValueError as exc:
-        raise SystemStructureError(str(exc), what) from None
 
 
 def _initialize(slaves: dict[str, Slave], order: list[str], transfers: Transfers, t0: float) -> None:

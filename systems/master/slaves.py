@@ -17,13 +17,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
 
-from fmpy import calloc, extract, free, read_model_description
+from fmpy import calloc, extract, free
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 
 from rpo.systems.archives import check_archive
 from rpo.systems.errors import FmuStepError
+from rpo.systems.fmu_check import check_fmu
 from rpo.systems.structure import Component
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
@@ -41,7 +42,7 @@ class Slave:
     def __init__(self, component: Component) -> None:
         self.name = component.name
         self.component = component
-        md = read_model_description(str(component.fmu), validate=False)
+        md = check_fmu(component.fmu)  # refused in one line before extraction and fmi2Instantiate
         self.variables = {v.name: v for v in md.modelVariables}
         self.log: list[str] = []
         with zipfile.ZipFile(component.fmu) as archive:  # read_model_description has opened it already

@@ -9,8 +9,9 @@ from typing import Any
 
 from lxml import etree
 
+from rpo.systems import values
 from rpo.systems.errors import SystemStructureError
-from rpo.systems.ssp.xml import NS, OSP_ANNOTATION, RPO_ANNOTATION, parse, q
+from rpo.systems.ssp.xml import NS, OSP_ANNOTATION, RPO_ANNOTATION, SSV_TYPES, parse, q
 from rpo.systems.structure import Component, Connection, SystemStructure
 
 # extracted .ssp archives live as long as the process (FMUs are loaded from them)
@@ -65,8 +66,11 @@ def _structure(root: etree._Element, path: Path) -> SystemStructure:
     structure = SystemStructure(name=system.get("name") or root.get("name") or path.stem,
                                 base_step=base, start_time=start, stop_time=stop)
     elements = system.find("ssd:Elements", NS)
+    problems: list[str] = []  # bad parameter values, all of them listed in one error
     for el in ([] if elements is None else elements.findall("ssd:Component", NS)):
-        structure.components.append(_component(el, path.parent, src))
+        structure.components.append(_component(el, path.parent, src, problems))
+    if problems:
+        raise SystemStructureError(problems, src)
     order = system.find(f"ssd:Annotations/ssc:Annotation[@type='{RPO_ANNOTATION}']/rpo:InitializationOrder", NS)
     if order is not None:
         structure.initialization_order = (order.get("components") or "").split()
@@ -90,7 +94,7 @@ def _default_experiment(root: etree._Element, src: str) -> tuple[float, float | 
     return start, stop, _float(algo.get("baseStepSize"), "baseStepSize", src)
 
 
-def _component(el: etree._Element, folder: Path, src: str) -> Component:
+def _component(el: etree._Element, folder: Path, src: str, problems: list[str]) -> Component:
     name, source = el.get("name"), el.get("source")
     if not name or not source:
         raise SystemStructureError(f"line {el.sourceline}: ssd:Component needs name and source", src)
@@ -103,14 +107,15 @@ def _component(el: etree._Element, folder: Path, src: str) -> Component:
             pset = parse(ssv)
             if pset.tag != q("ssv:ParameterSet"):
                 raise SystemStructureError("root element is not ssv:ParameterSet", ssv.name)
-            params.update(_parameters(pset, ssv.name))
+            params.update(_parameters(pset, ssv.name, problems))
         else:
             for pset in binding.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
-                params.update(_parameters(pset, src))
+                params.update(_parameters(pset, src, problems))
     return Component(name, (folder / source).resolve(), step, params)
 
 
-def _parameters(pset: etree._Element, src: str) -> dict[str, Any]:
+def _parameters(pset: etree._Element, src: str, problems: list[str]) -> dict[str, Any]:
+    """The typed values of an ``ssv:ParameterSet``; bad values go to ``problems``."""
     out: dict[str, Any] = {}
     for p in pset.findall("ssv:Parameters/ssv:Parameter", NS):
         name = p.get("name")
@@ -118,16 +123,13 @@ def _parameters(pset: etree._Element, src: str) -> dict[str, Any]:
         if not name or typed is None or typed.get("value") is None:
             raise SystemStructureError(f"line {p.sourceline}: ssv:Parameter needs a name and a typed value", src)
         kind, raw = etree.QName(typed).localname, typed.get("value")
-        if kind == "Real":
-            out[name] = _float(raw, name, src)
-        elif kind == "Integer":
-            out[name] = int(raw)
-        elif kind == "Boolean":
-            out[name] = raw.strip().lower() in ("true", "1")
-        elif kind == "String":
-            out[name] = raw
-        else:
+        if kind not in SSV_TYPES:
             raise SystemStructureError(f"parameter {name}: unsupported type ssv:{kind}", src)
+        try:
+            out[name] = values.parse(kind, raw)
+        except ValueError as exc:
+            where = f" in {src}" if src.endswith(".ssv") else ""
+            problems.append(f"line {p.sourceline}{where}: parameter {name} (ssv:{kind}): {exc}")
     return out
 
 
