@@ -29,6 +29,7 @@ from rpo.errors import RpoError
 from rpo.fmus.locations import SHIPPED_FMU_DIR, fmu_dir as _fmu_dir
 from rpo.systems.errors import SystemStructureError
 from rpo.systems.master.options import RunOptions
+from rpo.systems.outputs import claim
 from rpo.systems.structure import SystemStructure, vector_elements
 
 __all__ = ["Result", "run", "load_system", "build_fmus", "export", "shipped_systems", "ReportError"]
@@ -53,6 +54,9 @@ class Result:
     samples : ndarray
         Structured array: ``time`` [s] and one float column per recorded
         ``"component.variable"`` (vectors as ``name[1]``, ``name[2]`` ...).
+        With ``out`` the run keeps no samples in memory: they are read back
+        from ``results.csv`` on first use (an ``OutputError`` if another run
+        has replaced the file since).
     summary : dict
         The scenario report's summary (``summary.json``) where the system has
         a report, else simulated time, wall time and real-time factor.
@@ -69,13 +73,21 @@ class Result:
     """
 
     system: str
-    samples: np.ndarray
+    # the samples, or a function that reads them (from results.csv: not held in memory during the run)
+    _samples: Any = field(repr=False, compare=False)
     summary: dict = field(default_factory=dict)
     csv_path: Path | None = None
     out_dir: Path | None = None
     wall_time: float = 0.0
     sim_time: float = 0.0
     steps: dict = field(default_factory=dict)
+
+    @property
+    def samples(self) -> np.ndarray:
+        """The structured array of the results (read from ``results.csv`` on first use)."""
+        if callable(self._samples):
+            object.__setattr__(self, "_samples", self._samples())  # frozen: cache once
+        return self._samples
 
     @property
     def time(self) -> np.ndarray:
@@ -238,13 +250,15 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
     watchers = report.observers(structure) if report else []
     out_dir = Path(out) if out is not None else None
     run_options = RunOptions(stop_time=stop_time, out_dir=out_dir, observers=(*watchers, *observers), **options)
-    raw = simulate_system(structure, run_options)
-    summary = {"simulated [s]": raw.sim_time, "wall time [s]": raw.wall_time,
-               "real-time factor": raw.real_time_factor}
-    if report is not None:
-        summary = _write_report(report, structure, raw, out_dir, watchers)
-    return Result(structure.name, raw.samples, summary, raw.csv_path, out_dir, raw.wall_time, raw.sim_time,
-                  dict(raw.steps))
+    # the folder is held over the run and its report: no other run replaces results.csv meanwhile
+    with claim(out_dir) if out_dir is not None else contextlib.nullcontext():
+        raw = simulate_system(structure, run_options)
+        summary = {"simulated [s]": raw.sim_time, "wall time [s]": raw.wall_time,
+                   "real-time factor": raw.real_time_factor}
+        if report is not None:
+            summary = _write_report(report, structure, raw, out_dir, watchers)
+    return Result(structure.name, lambda: raw.samples, summary, raw.csv_path, out_dir, raw.wall_time,
+                  raw.sim_time, dict(raw.steps))
 
 
 # RunOptions fields a caller may pass through run(**options); run() sets the others itself

@@ -30,11 +30,17 @@ def main(argv: list[str] | None = None) -> int:
     if not hasattr(args, "func"):
         parser.print_help()
         return 1
+    from rpo.systems.master.interrupts import Terminated, orderly_stop
+
     try:
-        return args.func(args) or 0
+        with orderly_stop():  # SIGTERM unwinds like Ctrl-C: temporary folders removed, rows whole
+            return args.func(args) or 0
     except RpoError as exc:
         print(f"rpo: error: {exc}", file=sys.stderr)
         return 2
+    except Terminated:
+        print("rpo: terminated by SIGTERM (results so far are on disk)", file=sys.stderr)
+        return 143  # 128 + SIGTERM, what a shell reports for a process killed by it
     except KeyboardInterrupt:
         print("rpo: interrupted (results so far are on disk)", file=sys.stderr)
         return 130
@@ -121,6 +127,7 @@ def _cmd_run(args) -> int:
     from rpo.systems.master.run import simulate_system
     from rpo.systems.api import scenario_report as report_for
     from rpo.systems.api import load_system
+    from rpo.systems.outputs import claim
 
     path = args.system or _default_system()
     structure = load_system(path, fmu_dir=args.fmu_dir)  # builds missing or stale FMUs
@@ -134,17 +141,18 @@ def _cmd_run(args) -> int:
     options = RunOptions(stop_time=args.stop_time, output_interval=args.output_interval,
                          algorithm=args.algorithm, out_dir=out, progress=not args.no_progress,
                          observers=tuple(watchers), manipulators=tuple(_faults(args)))
-    result = simulate_system(structure, options)
-    print(f"rpo: {result.sim_time:.1f} s simulated in {time.perf_counter() - t0:.2f} s "
-          f"({result.real_time_factor:.1f}x real time); results in {result.csv_path}")
-    if report is not None:
-        try:
-            report.write(structure, result, out, watchers)
-        except Exception as exc:  # noqa: BLE001 - a report bug must not hide the results on disk
-            print(f"rpo: error: the {structure.name} report failed ({type(exc).__name__}: {exc}); "
-                  f"the results are in {result.csv_path}", file=sys.stderr)
-            return 1
-        print(f"rpo: summary and figures in {out}/")
+    with claim(out):  # held over the run and its report: a second run into it is refused
+        result = simulate_system(structure, options)
+        print(f"rpo: {result.sim_time:.1f} s simulated in {time.perf_counter() - t0:.2f} s "
+              f"({result.real_time_factor:.1f}x real time); results in {result.csv_path}")
+        if report is not None:
+            try:
+                report.write(structure, result, out, watchers)
+            except Exception as exc:  # noqa: BLE001 - a report bug must not hide the results on disk
+                print(f"rpo: error: the {structure.name} report failed ({type(exc).__name__}: {exc}); "
+                      f"the results are in {result.csv_path}", file=sys.stderr)
+                return 1
+            print(f"rpo: summary and figures in {out}/")
     return 0
 
 

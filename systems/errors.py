@@ -36,3 +36,7 @@ class FmuStepError(RpoError, RuntimeError):
 
 class FmuFileError(SystemStructureError):
     """An ``.fmu`` file cannot be loaded: not an FMU, corrupt or incomplete (all problems listed)."""
+
+
+class OutputError(RpoError, RuntimeError):
+    """An output folder or file cannot be used: in use by another run, a link, a full disk."""

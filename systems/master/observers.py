@@ -10,10 +10,16 @@ also when the run fails, so what was recorded before a failure is on disk.
 
 from __future__ import annotations
 
+import csv
+import os
+import warnings
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
+
+from rpo.systems.errors import OutputError
+from rpo.systems.outputs import LineWriter
 
 
 class _Readable(Protocol):
@@ -85,26 +91,83 @@ class Observer:
 class CsvWriter(Observer):
     """Stream samples to a CSV file that ``fmpy.util.read_csv`` reads.
 
-    Each row is flushed as it is written: a run that fails at ``t`` keeps
-    every sample before ``t``.
+    The file is created fresh (a link at its path is removed, never
+    followed) and each row goes to disk in one write as it is recorded: a
+    run that ends at ``t``, however it ends, keeps every sample before ``t``
+    as whole lines. A write that fails (full disk, file-size limit) cuts the
+    file back to its whole lines and raises
+    :class:`~rpo.systems.errors.OutputError`.
     """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self._file = None
+        self.stamp: tuple | None = None  # (device, inode, size, mtime) of the finished file
+        self._lines: LineWriter | None = None
 
     def on_start(self, columns, t0, t_stop):
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "w", buffering=1)
-        self._file.write(",".join(f'"{c}"' for c in ["time", *columns]) + "\n")
+        self._lines = LineWriter(self.path)
+        self._lines.write(",".join(f'"{c}"' for c in ["time", *columns]) + "\n", "the header")
 
     def on_sample(self, t, row):
-        self._file.write(",".join([repr(float(t)), *(_literal(v) for v in row)]) + "\n")
+        self._lines.write(",".join([repr(float(t)), *(_literal(v) for v in row)]) + "\n", f"the row at t={t:g} s")
 
     def on_finish(self, ok, message=""):
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+        if self._lines is not None:
+            self._lines.close()
+            self._lines = None
+            self.stamp = file_stamp(self.path)
+
+
+def file_stamp(path: Path) -> tuple | None:
+    """What identifies one version of a file: device, inode, size, mtime (None if gone)."""
+    try:
+        st = os.stat(path, follow_symlinks=False)
+    except OSError:
+        return None
+    return st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns
+
+
+def read_results(path: str | Path, stamp: tuple | None = None) -> np.ndarray:
+    """Read a ``results.csv`` back as the structured array a run records.
+
+    Values are written with ``repr``, so they read back bit for bit.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file :class:`CsvWriter` wrote.
+    stamp : tuple, optional
+        :func:`file_stamp` of the file when the run finished; a file that has
+        changed since (another run into the folder) is refused.
+
+    Returns
+    -------
+    ndarray
+        Structured: ``time`` and one float64 field per column.
+
+    Raises
+    ------
+    OutputError
+        The file is gone, changed since the run, or not a results file.
+    """
+    path = Path(path)
+    if stamp is not None and file_stamp(path) != stamp:
+        raise OutputError(f"{path}: changed or removed since the run wrote it; run again to read its samples")
+    try:
+        with open(path, newline="") as f:
+            names = next(csv.reader([f.readline()]))
+            dtype = np.dtype([(n, np.float64) for n in names])
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # a run stopped before its first row: empty
+                values = np.loadtxt(f, delimiter=",", dtype=np.float64, ndmin=2)
+    except (OSError, ValueError, StopIteration) as exc:
+        raise OutputError(f"{path}: not a readable results file: {exc}") from None
+    if values.size == 0:
+        return np.empty(0, dtype=dtype)
+    if values.shape[1] != len(names):
+        raise OutputError(f"{path}: {values.shape[1]} values per row for {len(names)} columns")
+    # all fields float64: a row of the 2-D array has the layout of one record
+    return np.ascontiguousarray(values).view(dtype).ravel()
 
 
 class MemoryRecorder(Observer):

@@ -32,6 +32,7 @@ from its next own tick after that (Jacobi: from the next tick on;
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,10 +45,13 @@ from rpo.systems.master.algorithm import ALGORITHMS, FixedStepAlgorithm
 from rpo.systems.master.checks import check_manipulators, check_out_dir, run_grid
 from rpo.systems.master.connections import TYPES, Transfers
 from rpo.systems.master.manipulators import Manipulator
+from rpo.systems.master import interrupts
 from rpo.systems.master.observers import CsvWriter, MemoryRecorder, Observer, ProgressBar, SlaveView
+from rpo.systems.master.observers import read_results
 from rpo.systems.master.options import RunOptions
 from rpo.systems.master.scheduler import gauss_seidel_order
 from rpo.systems.master.slaves import Slave, open_slaves
+from rpo.systems.outputs import claim
 from rpo.systems.structure import SystemStructure, vector_elements
 
 __all__ = ["ALGORITHMS", "RunResult", "simulate_system", "execute"]
@@ -57,14 +61,33 @@ PROGRESS_TICKS = 10  # observers hear on_progress every this many ticks
 
 @dataclass
 class RunResult:
-    """What a run leaves behind."""
+    """What a run leaves behind.
 
-    samples: np.ndarray
+    ``samples`` are kept in memory only for a run without an output folder;
+    with one they went to ``results.csv`` only (memory stays flat however
+    long the run) and are read back from it on first use.
+    """
+
     csv_path: Path | None
     wall_time: float
     sim_time: float
     steps: dict[str, int]
     cpu_time: dict[str, float] = field(default_factory=dict)
+    memory: np.ndarray | None = field(default=None, repr=False)
+    csv_stamp: tuple | None = field(default=None, repr=False)
+
+    @property
+    def samples(self) -> np.ndarray:
+        """Structured array: ``time`` [s] and one float field per recorded variable.
+
+        Raises
+        ------
+        OutputError
+            ``results.csv`` was removed or replaced since the run.
+        """
+        if self.memory is None:
+            self.memory = read_results(self.csv_path, self.csv_stamp)
+        return self.memory
 
     @property
     def real_time_factor(self) -> float:
@@ -94,6 +117,12 @@ def simulate_system(structure: SystemStructure, options: RunOptions = RunOptions
         The system is inconsistent (checked before anything is loaded).
     FmuStepError
         An FMU failed; the samples up to that time are already on disk.
+    OutputError
+        The output folder is in use by another run, or writing to it failed
+        (full disk, file-size limit); ``results.csv`` keeps its whole rows.
+    Terminated
+        SIGTERM (a ``KeyboardInterrupt``): the run stopped between ticks,
+        its rows so far on disk, every FMU freed.
     """
     structure.validate()
     return execute(structure, open_slaves, options)
@@ -118,48 +147,61 @@ def execute(system: Any, open_all: Callable[[list], ContextManager[dict[str, Any
     """
     if options.algorithm not in ALGORITHMS:
         raise SystemStructureError(f"algorithm must be one of {ALGORITHMS}, got {options.algorithm!r}", system.name)
-    h0, t0 = system.base_step, system.start_time
     n_ticks, k_out = run_grid(system, options)  # every outside value refused in one line, before loading
     check_manipulators(system, options.manipulators)
     check_out_dir(options.out_dir)
-    decimation = {c.name: system.decimation(c) for c in system.components}
-    memory = MemoryRecorder()
-    csv_path = Path(options.out_dir) / "results.csv" if options.out_dir is not None else None
-    watchers = [memory, *options.observers] + ([CsvWriter(csv_path)] if csv_path else []) \
+    csv = CsvWriter(Path(options.out_dir) / "results.csv") if options.out_dir is not None else None
+    memory = MemoryRecorder() if csv is None else None  # with a folder the samples go to disk only
+    watchers = [w for w in (memory, *options.observers, csv) if w is not None] \
         + ([ProgressBar(system.name)] if options.progress else [])
+    folder = claim(options.out_dir) if csv is not None else contextlib.nullcontext()
     wall0 = time.perf_counter()
-    with open_all(system.components) as slaves:
-        transfers = Transfers(slaves, system.connections)
-        order = gauss_seidel_order([c.name for c in system.components], transfers.sources_of())
-        algorithm = FixedStepAlgorithm(order, decimation, t0, h0, n_ticks, options.algorithm)
-        recorder = _Recording(slaves, options.record)
-        hooks = _Hooks(slaves, watchers, options.manipulators)
-        cpu = {name: 0.0 for name in slaves}
+    # the folder is claimed before any FMU loads; SIGTERM is held off FMU code (interrupts.py)
+    with folder, interrupts.orderly_stop(), interrupts.deferred(), open_all(system.components) as slaves:
+        cpu = _loop(system, slaves, watchers, options, n_ticks, k_out)
+        steps = {name: s.steps for name, s in slaves.items()}
+    interrupts.check()  # a SIGTERM during the clean-up
+    return RunResult(csv.path if csv else None, time.perf_counter() - wall0, n_ticks * system.base_step, steps,
+                     cpu, memory.result() if memory else None, csv.stamp if csv else None)
+
+
+def _loop(system: Any, slaves: dict[str, Any], watchers: list[Observer], options: RunOptions,
+          n_ticks: int, k_out: int) -> dict[str, float]:
+    """Initialise and step the slaves, recording; every observer is finished however it ends."""
+    h0, t0 = system.base_step, system.start_time
+    decimation = {c.name: system.decimation(c) for c in system.components}
+    transfers = Transfers(slaves, system.connections)
+    order = gauss_seidel_order([c.name for c in system.components], transfers.sources_of())
+    algorithm = FixedStepAlgorithm(order, decimation, t0, h0, n_ticks, options.algorithm)
+    recorder = _Recording(slaves, options.record)
+    hooks = _Hooks(slaves, watchers, options.manipulators)
+    cpu = {name: 0.0 for name in slaves}
+    ok, message = False, ""
+    try:
         for w in watchers:
             w.on_start(recorder.columns, t0, t0 + n_ticks * h0)
-        ok, message = False, ""
-        try:
-            _initialize(slaves, system.initialization_order or order, transfers, t0)
-            for n in range(n_ticks):
-                t = algorithm.time(n)
-                if n % k_out == 0:
-                    _sample(watchers, t, recorder.read())
-                algorithm.tick(n, slaves, transfers, hooks, cpu)
-                if n % PROGRESS_TICKS == 0:
-                    for w in watchers:
-                        w.on_progress(t)
-            _sample(watchers, t0 + n_ticks * h0, recorder.read())
-            for w in watchers:
-                w.on_progress(t0 + n_ticks * h0)
-            ok = True
-        except Exception as exc:
-            message = str(exc)
-            raise
-        finally:
-            for w in watchers:
-                w.on_finish(ok, message)
-        steps = {name: s.steps for name, s in slaves.items()}
-    return RunResult(memory.result(), csv_path, time.perf_counter() - wall0, n_ticks * h0, steps, cpu)
+        _initialize(slaves, system.initialization_order or order, transfers, t0)
+        for n in range(n_ticks):
+            interrupts.check()  # between ticks: the rows so far are whole, no FMU code is running
+            t = algorithm.time(n)
+            if n % k_out == 0:
+                _sample(watchers, t, recorder.read())
+            algorithm.tick(n, slaves, transfers, hooks, cpu)
+            if n % PROGRESS_TICKS == 0:
+                for w in watchers:
+                    w.on_progress(t)
+        interrupts.check()
+        _sample(watchers, t0 + n_ticks * h0, recorder.read())
+        for w in watchers:
+            w.on_progress(t0 + n_ticks * h0)
+        ok = True
+    except Exception as exc:
+        message = str(exc)
+        raise
+    finally:
+        for w in watchers:
+            w.on_finish(ok, message)
+    return cpu
 
 
 class _Hooks:

@@ -5,10 +5,13 @@ The bottom of :mod:`rpo.systems.reports`: it imports no other report module.
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
 import numpy as np
+
+from rpo.systems.outputs import write_atomic
 
 
 def vector(samples: np.ndarray, name: str, n: int = 3) -> np.ndarray:
@@ -61,9 +64,27 @@ def write_summary(out_dir: Path, title: str, rows: dict) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     width = max(len(k) for k in rows)
     lines = [title, "=" * len(title)] + [f"{k:<{width}}  {_fmt(v)}" for k, v in rows.items()]
-    (out_dir / "summary.txt").write_text("\n".join(lines) + "\n")
-    (out_dir / "summary.json").write_text(json.dumps(rows, indent=2, default=float) + "\n")
+    # atomic: a reader (a campaign collecting summaries) sees the old file or the whole new one
+    write_atomic(out_dir / "summary.txt", "\n".join(lines) + "\n")
+    write_atomic(out_dir / "summary.json", json.dumps(rows, indent=2, default=float) + "\n")
     print("\n".join(lines))
+
+
+def save_figure(fig, path: Path, **savefig_kw) -> None:
+    """Save a matplotlib figure as a fresh file, atomically (never through a link at ``path``).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : Path
+        The image file; its suffix names the format (``.png``).
+    **savefig_kw
+        Passed to ``Figure.savefig`` (``dpi``).
+    """
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=path.suffix.lstrip(".") or "png", **savefig_kw)
+    write_atomic(path, buffer.getvalue())
 
 
 def _fmt(v) -> str:

@@ -19,7 +19,7 @@ from rpo.blocks.estimator.block import VisionEstimatorBlock
 from rpo.blocks.estimator.registration import register
 from rpo.blocks.estimator.stereo import stereo_points
 from rpo.blocks.frames import dcm
-from rpo.systems.reports.common import figure, vector
+from rpo.systems.reports.common import figure, save_figure, vector
 
 
 def overlay_points(block: VisionEstimatorBlock, left: str, right: str, q_TC0: np.ndarray,
@@ -61,7 +61,7 @@ def fig14(structure, samples: np.ndarray, images: dict[float, tuple[str, str]], 
     axes[0][0].legend(loc="lower left", fontsize=7, markerscale=6)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rpo.systems.reports.common import figure, vector, write_summary
+from rpo.systems.reports.common import figure, save_figure, vector, write_summary
 
 
 def free_drift_report(structure, result, out_dir: Path, observers=()) -> None:
@@ -35,7 +35,7 @@ def free_drift_report(structure, result, out_dir: Path, observers=()) -> None:
     ax2.set_xlabel("Y_H along-track [m]"), ax2.set_ylabel("X_H radial [m]"), ax2.grid(True), ax2.legend()
     ax2.set_title("path in the orbit plane")
     fig.tight_layout()
-    fig.savefig(out_dir / "free_drift.png", dpi=110)
+    save_figure(fig, out_dir / "free_drift.png", dpi=110)
     plt.close(fig)
     write_summary(out_dir, "free drift", {
         "simulated [s]": float(t[-1]),

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from rpo.blocks.frames import angle_between, canonical
-from rpo.systems.reports.common import figure, reliable_count, vector, write_summary
+from rpo.systems.reports.common import figure, reliable_count, save_figure, vector, write_summary
 from rpo.systems.reports.images import grabbed_images
 
 CONVERGED_S = 20.0
@@ -122,5 +122,5 @@ def _fig8(e, out_dir: Path) -> None:
     axes[1].plot(e["t"], 10 * e["pos_m"], label="position error x10 [m]")
     axes[1].set_xlabel("time [s]"), axes[1].grid(True), axes[1].legend()
     fig.tight_layout()
-    fig.savefig(out_dir / "fig8_quaternion.png", dpi=110)
+    save_figure(fig, out_dir / "fig8_quaternion.png", dpi=110)
     plt.close(fig)

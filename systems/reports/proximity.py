@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from rpo.blocks.frames import angle_between, dcm
-from rpo.systems.reports.common import figure, reliable_count, vector, write_summary
+from rpo.systems.reports.common import figure, reliable_count, save_figure, vector, write_summary
 from rpo.systems.reports.images import grabbed_images
 
 SETTLE_S = 60.0  # the paper's transient; the error bounds apply after it
@@ -105,7 +105,7 @@ def _fig11(e, out_dir: Path) -> None:
     ax.set_xlabel("X_T [m]"), ax.set_ylabel("Y_T [m]"), ax.set_zlabel("Z_T [m]")
     ax.set_title("Fig. 11: 3-D position of the chaser in {T}")
     ax.legend(loc="upper left")
-    fig.savefig(out_dir / "fig11_path_T.png", dpi=110)
+    save_figure(fig, out_dir / "fig11_path_T.png", dpi=110)
     plt.close(fig)
 
 
@@ -119,7 +119,7 @@ def _fig12(e, out_dir: Path) -> None:
     axes[0].legend(loc="best"), axes[-1].set_xlabel("time [s]")
     axes[0].set_title("Fig. 12: chaser position in {T} with the reference")
     fig.tight_layout()
-    fig.savefig(out_dir / "fig12_xyz_T.png", dpi=110)
+    save_figure(fig, out_dir / "fig12_xyz_T.png", dpi=110)
     plt.close(fig)
 
 
@@ -136,7 +136,7 @@ def _fig13(s, structure, out_dir: Path) -> None:
     ax.set_xlim(-20, rig.width + 20), ax.set_ylim(rig.height + 20, -20)
     ax.set_xlabel("u [px]"), ax.set_ylabel("v [px]"), ax.set_aspect("equal")
     ax.set_title("Fig. 13: target centre in the left camera's FOV")
-    fig.savefig(out_dir / "fig13_fov.png", dpi=110)
+    save_figure(fig, out_dir / "fig13_fov.png", dpi=110)
     plt.close(fig)
 
 

@@ -10,6 +10,7 @@ from typing import Any
 from lxml import etree
 
 from rpo.systems import values
+from rpo.systems.archives import check_archive
 from rpo.systems.errors import SystemStructureError
 from rpo.systems.ssp.xml import NS, OSP_ANNOTATION, RPO_ANNOTATION, SSV_TYPES, parse, q
 from rpo.systems.structure import Component, Connection, SystemStructure
@@ -42,16 +43,25 @@ def read_system(path: str | Path) -> SystemStructure:
 
 
 def _extract_ssp(path: Path) -> Path:
+    # the folder is removed at interpreter exit (SIGTERM included: the master turns it into an
+    # orderly stop) and at once when the archive is refused, so a failed load leaves nothing
     tmp = tempfile.TemporaryDirectory(prefix="rpo-ssp-")
-    _EXTRACTED.append(tmp)
     try:
-        with zipfile.ZipFile(path) as archive:
-            archive.extractall(tmp.name)
-    except zipfile.BadZipFile:
-        raise SystemStructureError("not a zip archive", path.name) from None
-    ssd = Path(tmp.name) / "SystemStructure.ssd"
-    if not ssd.is_file():
-        raise SystemStructureError("archive has no SystemStructure.ssd", path.name)
+        try:
+            with zipfile.ZipFile(path) as archive:
+                check_archive(archive, path.name)  # before one byte is written: zip bombs
+                archive.extractall(tmp.name)
+        except zipfile.BadZipFile:
+            raise SystemStructureError("not a zip archive", path.name) from None
+        except OSError as exc:  # a full disk, a file-size limit
+            raise SystemStructureError(f"cannot extract into {tmp.name}: {exc.strerror}", path.name) from None
+        ssd = Path(tmp.name) / "SystemStructure.ssd"
+        if not ssd.is_file():
+            raise SystemStructureError("archive has no SystemStructure.ssd", path.name)
+    except BaseException:
+        tmp.cleanup()
+        raise
+    _EXTRACTED.append(tmp)
     return ssd
 
 
