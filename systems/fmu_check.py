@@ -26,6 +26,7 @@ import fmpy
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription
 
+from rpo.systems.archives import check_archive
 from rpo.systems.errors import FmuFileError
 
 __all__ = ["GUID_STAMP", "check_fmu"]
@@ -66,6 +67,7 @@ def check_fmu(path: str | Path) -> ModelDescription:
 
 def _check_archive(path: Path, archive: zipfile.ZipFile) -> ModelDescription:
     names = set(archive.namelist())
+    check_archive(archive, path.name)  # size limits first: testzip would inflate a zip bomb in full
     bad = archive.testzip()  # CRC of every member: a truncated or flipped byte shows here
     if bad is not None:
         raise FmuFileError(f"corrupt archive: member {bad} fails its CRC check", path.name)

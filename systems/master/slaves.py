@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-import zipfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
@@ -22,7 +21,6 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 
-from rpo.systems.archives import check_archive
 from rpo.systems.errors import FmuStepError
 from rpo.systems.fmu_check import check_fmu
 from rpo.systems.structure import Component
@@ -45,8 +43,6 @@ class Slave:
         md = check_fmu(component.fmu)  # refused in one line before extraction and fmi2Instantiate
         self.variables = {v.name: v for v in md.modelVariables}
         self.log: list[str] = []
-        with zipfile.ZipFile(component.fmu) as archive:  # read_model_description has opened it already
-            check_archive(archive, Path(component.fmu).name)
         self._dir = tempfile.mkdtemp(prefix="rpo-fmu-")  # named: a leak would be easy to spot
         try:
             extract(str(component.fmu), unzipdir=self._dir)
