@@ -85,6 +85,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("path", type=Path)
     p.set_defaults(func=_cmd_info)
 
+    from rpo.systems.campaign.cli import add_parser as add_campaign
+
+    add_campaign(sub)
     try:
         from rpo.renderer.cli_render import add_parser as add_render
     except ImportError:
