@@ -6,8 +6,13 @@ class. This module does the rest once, for all of them:
 * each port element becomes one FMI scalar (vectors as ``name[1..n]`` with a
   getter/setter bound to the element, since pythonfmu's default accessor
   cannot address ``r_CT_C[1]``);
-* the unit is written at the head of the description (``"[m] ..."``), as
-  pythonfmu has no unit attribute;
+* the unit is written at the head of the description (``"[m] ..."``) and,
+  as pythonfmu has no unit attribute, added to the model description with
+  its ``UnitDefinitions`` when the FMU is built (:mod:`rpo.fmus._describe`);
+* outputs are computed at initialisation: their start values (for tools
+  that show them) are what the block outputs after initialising with
+  default parameters, marked ``initial="approx"``; images have no start
+  (``initial="calculated"``);
 * every variable gets an explicit variability (FMPy rejects pythonfmu's
   default for Integer/String/Boolean);
 * parameters are ``fixed``: the block is built from them when the FMU leaves
@@ -32,6 +37,7 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from rpo.blocks.errors import PortError, RpoError
 from rpo.blocks.ports import Block, Port, coerce
+from rpo.fmus._describe import complete, initial_outputs
 
 _VARIABLE = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}
 
@@ -80,9 +86,13 @@ class BlockFmu(Fmi2Slave):
             kwargs = dict(causality=causality, variability=variability,
                           description=f"[{port.unit}] {port.description}", start=_scalar(port, start))
             if causality == Fmi2Causality.output:
-                # outputs start at the declared default ("exact"), so the model
-                # description needs no InitialUnknowns dependency list
-                kwargs.update(initial=Fmi2Initial.exact, getter=self._output_getter(port, index))
+                # the block computes its outputs in initialize(), from parameters and
+                # inputs: "approx" with the default-initialised value as the start
+                # (written by to_xml); a string (an image) has no useful start
+                initial = Fmi2Initial.calculated if port.kind == "string" else Fmi2Initial.approx
+                if initial == Fmi2Initial.calculated:
+                    kwargs["start"] = None
+                kwargs.update(initial=initial, getter=self._output_getter(port, index))
             else:
                 self._values[name] = kwargs["start"]
                 kwargs.update(getter=self._getter(name), setter=self._setter(name))
@@ -101,6 +111,27 @@ class BlockFmu(Fmi2Slave):
         def set_value(value: Any) -> None:
             self._values[name] = value
         return set_value
+
+    # -- the model description (FMU build only) ------------------------------
+    def to_xml(self, model_options: dict[str, str] | None = None):
+        """pythonfmu's model description, with units and initialised start values.
+
+        Called once, by the FMU build: the block is initialised with default
+        parameters and inputs so that the outputs' start values are the values
+        the FMU starts from (:func:`rpo.fmus._describe.initial_outputs`).
+
+        Raises
+        ------
+        UnitError
+            A port or parameter of the block declares an unknown unit.
+        """
+        saved = self._out
+        self._out = initial_outputs(self.block_class)
+        try:
+            root = super().to_xml(model_options or {})
+        finally:
+            self._out = saved
+        return complete(root, self.block_class.spec)
 
     # -- in-process access by FMI name (tests, debugging) --------------------
     def variable_names(self) -> list[str]:

@@ -2,7 +2,10 @@
 
 Each FMU bundles the package ``rpo`` (``rpo.blocks``, ``rpo.renderer`` and
 ``rpo.fmus`` of this very build) in ``resources/rpo/`` (pythonfmu copies
-project folders there), plus a ``requirements.txt`` for ``pythonfmu deploy``.
+project folders there), plus a ``requirements.txt`` for ``pythonfmu deploy``:
+only the distributions that FMU's code imports, pinned to the versions of
+this build (:mod:`rpo.fmus.requirements`). The model description gets its
+units and initialised start values from the block (:mod:`rpo.fmus._describe`).
 FMU scripts and classes have unique names (``rpo_<block>_fmu.py``), because
 every pythonfmu FMU in one process shares one interpreter and ``sys.path``:
 everything bundled sits under the one name ``rpo``, so another vendor's FMU
@@ -24,6 +27,7 @@ from pythonfmu.builder import FmuBuilder
 
 import rpo
 from rpo.fmus.locations import fmu_dir
+from rpo.fmus.requirements import requirements
 
 REPO = Path(__file__).resolve().parent.parent
 FMU_DIR = Path(__file__).resolve().parent
@@ -31,7 +35,6 @@ FMU_DIR = Path(__file__).resolve().parent
 DEFAULT_OUT = REPO / "build" / "fmus"
 # rpo subpackages an FMU needs at run time (rpo.systems is the master's side)
 BUNDLED_SUBPACKAGES = ("blocks", "renderer", "fmus")
-REQUIREMENTS = ("numpy", "scipy", "opencv-python-headless", "trimesh", "filterpy", "embreex", "numba")
 
 
 def fmu_scripts() -> list[Path]:
@@ -50,7 +53,7 @@ def build_fmu(script: Path, out_dir: Path | None = None, extra_files: Sequence[P
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         req = Path(tmp) / "requirements.txt"
-        req.write_text("\n".join(REQUIREMENTS) + "\n")
+        req.write_text("\n".join(requirements(Path(script), extra_files)) + "\n")
         files = [req, _stage_rpo(Path(tmp)), *map(Path, extra_files)]
         return _stamp_guid(Path(FmuBuilder.build_FMU(script, dest=out_dir, project_files=files)))
 
