@@ -27,6 +27,12 @@ def add_parser(sub) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress output")
     p.set_defaults(func=_cmd_campaign)
 
+    p = sub.add_parser("campaign-report", help="write report.md and figures for an existing campaign folder")
+    p.add_argument("folder", type=Path, help="the campaign's folder (holding campaign.parquet or parts/)")
+    p.add_argument("--campaign-file", default=None, help="the campaign file named in the rerun commands")
+    p.add_argument("--worst", type=int, default=10, help="worst cases listed (default 10)")
+    p.set_defaults(func=_cmd_report)
+
 
 def _cmd_campaign(args) -> int:
     from rpo.systems.campaign.execute import CampaignOptions, rerun, run_campaign
@@ -45,4 +51,14 @@ def _cmd_campaign(args) -> int:
     status, passed = table.column("status").to_pylist(), table.column("passed").to_pylist()
     print(f"rpo campaign: {len(status)} runs: {status.count('ok')} ok, {status.count('failed')} failed, "
           f"{status.count('timeout')} timeout; {sum(passed)} passed; table {path}")
+    from rpo.systems.campaign.report import write_report
+
+    print(f"rpo campaign: report {write_report(path.parent, args.file)}")
+    return 0
+
+
+def _cmd_report(args) -> int:
+    from rpo.systems.campaign.report import write_report
+
+    print(f"rpo: wrote {write_report(args.folder, args.campaign_file, args.worst)}")
     return 0

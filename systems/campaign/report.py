@@ -317,13 +317,6 @@ def _cell(text) -> str:
     return str(text or "").replace("|", "\\|")
 
 
-def add_parser(sub) -> None:
-    """Add ``rpo campaign-report DIR`` to the ``rpo`` command's subparsers."""
-    p = sub.add_parser("campaign-report", help="write report.md and figures for an existing campaign folder")
-    _configure(p)
-    p.set_defaults(func=_cmd)
-
-
 def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("folder", type=Path, help="the campaign's folder (holding campaign.parquet or parts/)")
     p.add_argument("--campaign-file", default=None, help="the campaign file named in the rerun commands")
