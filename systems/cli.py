@@ -46,8 +46,15 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the house's one-line error: a usage block may wrap over many lines."""
+
+    def error(self, message: str):
+        self.exit(2, f"rpo: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="rpo", description="rpo-cosim: vision-based proximity operations co-simulation")
+    parser = _Parser(prog="rpo", description="rpo-cosim: vision-based proximity operations co-simulation")
     sub = parser.add_subparsers(metavar="COMMAND")
 
     p = sub.add_parser("build", help="build the FMUs (build/fmus/ in a checkout, else the user cache)")

@@ -228,8 +228,6 @@ def load_target(path: str | Path, scale: float = 1.0, material: int = surf.MLI_G
         raise MeshFileError(f"target mesh file {path} could not be read as a mesh: {reason}") from exc
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise MeshFileError(f"target mesh file {path} holds no triangles")
-    if not np.all(np.isfinite(loaded.vertices)):
-        raise MeshFileError(f"target mesh file {path} has non-finite vertex coordinates")
     mesh = loaded.copy()
     mesh.apply_scale(scale)
     return TargetModel(mesh, np.full(len(mesh.faces), material, dtype=np.int32), name=path.name)

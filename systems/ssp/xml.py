@@ -39,4 +39,6 @@ def parse(path: Path) -> etree._Element:
     except OSError as exc:
         raise SystemStructureError(f"cannot read {path}: {exc}", Path(path).name) from None
     except etree.XMLSyntaxError as exc:
-        raise SystemStructureError(f"malformed XML: {exc}", Path(path).name) from None
+        # libxml2 may put a line break inside its message; the error stays one line
+        reason = " ".join(str(exc).split())
+        raise SystemStructureError(f"malformed XML: {reason}", Path(path).name) from None
