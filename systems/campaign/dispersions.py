@@ -16,7 +16,7 @@ import zlib
 from typing import Any, Sequence
 
 import numpy as np
-from scipy import optimize, stats
+from scipy import optimize, special
 from scipy.spatial.transform import Rotation
 
 from rpo.systems.campaign.spec import Campaign, Dispersion
@@ -45,9 +45,12 @@ def normal_from_unit(u: float, mean: float, std: float, low: float | None = None
 
     Truncation is the distribution conditioned on ``[low, high]``, never a clip.
     """
-    a = -np.inf if low is None else (low - mean) / std
-    b = np.inf if high is None else (high - mean) / std
-    return float(stats.truncnorm.ppf(u, a, b, loc=mean, scale=std))
+    # Phi and its inverse as ufuncs (scipy.stats.truncnorm.ppf costs ~1 ms a call);
+    # accurate within the 5-sigma truncation windows spec.py allows; the clip is for round-off only
+    pa = 0.0 if low is None else float(special.ndtr((low - mean) / std))
+    pb = 1.0 if high is None else float(special.ndtr((high - mean) / std))
+    return float(np.clip(mean + std * special.ndtri(pa + u * (pb - pa)),
+                         -np.inf if low is None else low, np.inf if high is None else high))
 
 
 def attitude(rng: np.random.Generator) -> np.ndarray:
@@ -67,7 +70,12 @@ def attitude_in_cone(rng: np.random.Generator, nominal: Sequence[float], half_an
     theta = 0.0 if u == 0.0 else optimize.brentq(lambda t: t - math.sin(t) - u, 0.0, half_angle, xtol=1e-15)
     axis = direction(rng)
     q0 = np.asarray(nominal, dtype=float)
-    return (Rotation.from_quat(q0 / np.linalg.norm(q0)) * Rotation.from_rotvec(theta * axis)).as_quat()
+    q0 = q0 / np.linalg.norm(q0)
+    # Hamilton product q0 (x) dq, scalar-last (scipy's Rotation composition), in numpy: a
+    # Rotation object per draw costs more than the whole draw
+    dv, dw = axis * math.sin(theta / 2), math.cos(theta / 2)
+    v0, w0 = q0[:3], q0[3]
+    return np.append(w0 * dv + dw * v0 + np.cross(v0, dv), w0 * dw - v0 @ dv)
 
 
 def direction(rng: np.random.Generator, axis: Sequence[float] | None = None,
@@ -80,18 +88,12 @@ def direction(rng: np.random.Generator, axis: Sequence[float] | None = None,
     cos_t = 1.0 - float(rng.random()) * (1.0 - math.cos(half_angle))
     phi = 2.0 * math.pi * float(rng.random())
     sin_t = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
-    local = np.array([sin_t * math.cos(phi), sin_t * math.sin(phi), cos_t])
     z = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    return _rotation_z_to(z).apply(local)
-
-
-def _rotation_z_to(z: np.ndarray) -> Rotation:
-    """A rotation that takes +z to the unit vector ``z``."""
-    e3 = np.array([0.0, 0.0, 1.0])
-    cross, dot = np.cross(e3, z), float(e3 @ z)
-    if np.linalg.norm(cross) < 1e-12:
-        return Rotation.identity() if dot > 0 else Rotation.from_rotvec([math.pi, 0.0, 0.0])
-    return Rotation.from_rotvec(cross / np.linalg.norm(cross) * math.atan2(np.linalg.norm(cross), dot))
+    # an orthonormal basis (u, w, z) about the axis: u from the coordinate axis least along z
+    u = np.cross(z, np.eye(3)[int(np.argmin(np.abs(z)))])
+    u /= np.linalg.norm(u)
+    w = np.cross(z, u)
+    return sin_t * math.cos(phi) * u + sin_t * math.sin(phi) * w + cos_t * z
 
 
 def in_ball(rng: np.random.Generator, center: Sequence[float], radius: float) -> np.ndarray:
