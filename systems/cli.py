@@ -218,13 +218,9 @@ def _cmd_info(args) -> int:
 
 
 def _print_fmu(path: Path) -> None:
-    from fmpy import read_model_description
+    from rpo.systems.fmu_check import check_fmu
 
-    try:
-        md = read_model_description(str(path))
-    except Exception as exc:  # noqa: BLE001 - FMPy raises bare exceptions for bad archives
-        from rpo.systems.errors import SystemStructureError
-        raise SystemStructureError(f"not a valid FMU: {exc}", path.name) from None
+    md = check_fmu(path)  # a broken FMU: one line listing what is wrong with it
     print(f"{md.modelName}  (FMI {md.fmiVersion}, {md.generationTool})\n  {md.description or ''}\n")
     print(f"{'causality':<10} {'type':<8} {'name':<24} {'unit / description'}")
     for v in md.modelVariables:

@@ -134,6 +134,11 @@ def test_component_source_not_an_fmu(source, fragment, tmp_path):
     assert_refused(*cli("run", ssd, "--no-progress"), fragment)
 
 
+def test_info_of_a_broken_fmu_is_one_line(ramp_fmu, tmp_path):
+    bad = rewrite_fmu(ramp_fmu, tmp_path / "RpoTestRamp.fmu", drop=("binaries/",))
+    assert_refused(*cli("info", bad), "RpoTestRamp.fmu: no binary binaries/linux64/RpoTestRamp.so")
+
+
 def test_the_build_stamps_the_guid(ramp_fmu):
     with zipfile.ZipFile(ramp_fmu) as z:
         stamp = z.read("resources/guid.txt").decode().strip()
