@@ -63,7 +63,8 @@ def test_sphere_directions_are_isotropic():
     v = draws(D.direction)
     np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0, atol=1e-12)
     np.testing.assert_allclose(v.mean(axis=0), 0.0, atol=TOL / math.sqrt(3))
-    np.testing.assert_allclose(np.cov(v.T), np.eye(3) / 3, atol=0.01)
+    # var(x^2) = E[x^4] - 1/9 = 1/5 - 1/9 on the unit sphere: 5 sigma of the sample second moment
+    np.testing.assert_allclose(np.cov(v.T), np.eye(3) / 3, atol=5 * math.sqrt(4 / 45 / N))
 
 
 def test_cap_directions_uniform_in_cos_about_the_axis():
