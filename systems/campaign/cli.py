@@ -13,7 +13,8 @@ def add_parser(sub) -> None:
     """Add the ``campaign`` command to the ``rpo`` sub-parsers."""
     p = sub.add_parser("campaign", help="run a dispersion campaign (TOML file) on Dask; see docs/campaigns.md",
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("file", type=Path, help="the campaign file (TOML)")
+    p.add_argument("file", type=Path, help="the campaign file (TOML) or a shipped campaign's name "
+                   "(proximity_dispersions, estimator_envelope)")
     p.add_argument("--runs", type=int, default=None, help="number of runs (default: the file's)")
     p.add_argument("--out", type=Path, default=None, help="campaign folder (default out/campaigns/<name>)")
     p.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: one per core)")
@@ -36,8 +37,10 @@ def add_parser(sub) -> None:
 
 def _cmd_campaign(args) -> int:
     from rpo.systems.campaign.execute import CampaignOptions, rerun, run_campaign
+    from rpo.systems.campaign.shipped import campaign_file
     from rpo.systems.campaign.table import read_table
 
+    args.file = campaign_file(args.file)  # a shipped name (proximity_dispersions) or a file
     if args.rerun is not None:
         row = rerun(args.file, args.rerun, args.out, args.runs)
         print(row["command"])

@@ -77,6 +77,8 @@ def evaluate(metrics: Sequence[Metric], column, time: np.ndarray, summary: Mappi
     for m in metrics:
         if m.summary is not None:
             value = summary.get(m.summary)
+            if m.item is not None:  # a list entry such as "median / p95 / max": one element of it
+                value = value[m.item] if isinstance(value, (list, tuple)) and m.item < len(value) else None
             out[m.name] = float(value) if isinstance(value, (int, float)) else math.nan
         else:
             out[m.name] = reduce(time, column(m.column), m.reduce, m.after)

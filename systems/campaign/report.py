@@ -287,7 +287,8 @@ def _metric_table(t: CampaignTable) -> list[str]:
         return []
     head = " | ".join(f"p{q}" if 0 < q < 100 else ("min" if q == 0 else "max") for q in QUANTILES)
     lines = ["## Metrics", "", "Over the runs that finished (status ok).", "",
-             f"| metric | unit | criterion | runs | {head} | mean |", "|---|---|---|---:|" + "---:|" * (len(QUANTILES) + 1)]
+             f"| metric | unit | criterion | runs | {head} | mean |",
+             "|---|---|---|---:|" + "---:|" * (len(QUANTILES) + 1)]
     ok = t.columns["status"] == "ok"
     for m in t.metrics:
         v = t.columns[m].astype(float)[ok]

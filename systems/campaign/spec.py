@@ -79,6 +79,7 @@ class Metric:
     reduce: str = "final"
     after: float | None = None
     summary: str | None = None
+    item: int | None = None  # element of a list-valued summary entry ("median / p95 / max"), 0-based
 
 
 @dataclass(frozen=True)
@@ -268,7 +269,7 @@ def _metric(name: str, args: Any, problems: list[str]) -> Metric:
     if not isinstance(args, dict):
         problems.append(f"{where} must be a table")
         return Metric(name)
-    extra = sorted(set(args) - {"column", "reduce", "after", "summary"})
+    extra = sorted(set(args) - {"column", "reduce", "after", "summary", "item"})
     problems += [f"{where} unknown key {k!r}" for k in extra]
     if ("column" in args) == ("summary" in args):
         problems.append(f"{where} needs exactly one of column = 'comp.var' or summary = 'key'")
@@ -278,7 +279,11 @@ def _metric(name: str, args: Any, problems: list[str]) -> Metric:
     after = args.get("after")
     if after is not None and not _is_number(after):
         problems.append(f"{where} after must be a time in s, got {after!r}")
-    return Metric(name, args.get("column"), reduce, after, args.get("summary"))
+    item = args.get("item")
+    bad_item = not isinstance(item, int) or isinstance(item, bool) or item < 0 or "summary" not in args
+    if item is not None and bad_item:
+        problems.append(f"{where} item must be an integer >= 0 picking an element of a summary list, got {item!r}")
+    return Metric(name, args.get("column"), reduce, after, args.get("summary"), item)
 
 
 def _criterion(name: str, args: Any, metrics: set[str], problems: list[str]) -> Criterion:
