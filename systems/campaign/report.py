@@ -93,6 +93,7 @@ class CampaignTable:
     seeds: list[str] = field(default_factory=list)  # dispersed noise seeds: not plotted against
     units: dict[str, str] = field(default_factory=dict)
     file: str = ""
+    runs: int = 0  # the campaign's run count (its --runs): a Latin hypercube depends on it
 
     def __len__(self) -> int:
         return len(self.columns["index"])
@@ -131,7 +132,8 @@ def load(path: str | Path, units: bool = True) -> CampaignTable:
     return CampaignTable(name=meta.get("name", Path(path).name), system=system, columns=cols,
                          dispersed=[c for c in meta.get("dispersed", []) if c in cols], metrics=metrics,
                          criteria=meta.get("criteria", {}), seeds=_seed_columns(text),
-                         units=_units(system, text, meta.get("dispersed", [])) if units else {}, file=text)
+                         units=_units(system, text, meta.get("dispersed", [])) if units else {}, file=text,
+                         runs=int(meta.get("runs", len(cols["index"]))))
 
 
 def _seed_columns(text: str) -> list[str]:
@@ -247,7 +249,8 @@ def write_report(folder: str | Path, campaign_file: str | Path | None = None, n_
         png = scatter(t, m, inputs, figures / f"scatter_{m}.png")
         if png:
             lines += [f"![{m} against the inputs](figures/{png.name})", ""]
-    lines += _worst(t, campaign_file or folder / "campaign.toml", n_worst)
+    rerun = f"rpo campaign {campaign_file or folder / 'campaign.toml'} --out {folder} --runs {t.runs} --rerun"
+    lines += _worst(t, rerun, n_worst)
     path = folder / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -301,7 +304,7 @@ def _metric_table(t: CampaignTable) -> list[str]:
     return lines + [""]
 
 
-def _worst(t: CampaignTable, campaign_file, n: int) -> list[str]:
+def _worst(t: CampaignTable, rerun: str, n: int) -> list[str]:
     lines = ["## Worst cases", "", "Failed runs first, then runs outside a criterion, then the passed runs "
              "nearest a bound. Each repeats with either command.", ""]
     for i in worst_cases(t, n):
@@ -310,7 +313,7 @@ def _worst(t: CampaignTable, campaign_file, n: int) -> list[str]:
                            for m in t.metrics if np.isfinite(t.columns[m][i]))
         lines += [f"### Run {k}: {t.columns['status'][i]}{'' if t.columns['passed'][i] else ', not passed'}", "",
                   f"{values or 'no metrics'}. {_cell(t.columns['reason'][i])}", "", "```",
-                  f"rpo campaign {campaign_file} --rerun {k}", str(t.columns["command"][i]), "```", ""]
+                  f"{rerun} {k}", str(t.columns["command"][i]), "```", ""]
     return lines
 
 

@@ -125,7 +125,7 @@ def test_report_page_and_figures(folder):
     k = int(t.columns["passed"].sum())
     lo, hi = wilson_interval(k, 40)
     assert f"**Success rate: {k}/40 = {100 * k / 40:.1f} %** (95 % Wilson interval {100 * lo:.1f} %" in text
-    assert "rpo campaign campaigns/synthetic.toml --rerun 3" in text
+    assert f"rpo campaign campaigns/synthetic.toml --out {folder} --runs 40 --rerun 3" in text
     assert "rpo run free_drift --set dynamics.r_TC_H0=3" in text
     assert "| 2 | FmuStepError: dynamics at t=" in text  # the two failures grouped as one reason
     assert "| `max_range` | m | <= 18.5 | 38 |" in text  # unit from the FMU, 38 finished runs
