@@ -342,5 +342,11 @@ def export(system: str | Path | SystemStructure, out: str | Path,
     structure = load_system(system)
     _apply(structure, set or {})
     structure.validate()
-    return write_ssp(structure, out)
+    from rpo.systems.master.checks import check_out_dir
+
+    check_out_dir(out.parent)  # a file or an unwritable place: one line, not a traceback
+    try:
+        return write_ssp(structure, out)
+    except OSError as exc:  # e.g. a folder where the archive should go, a full disk
+        raise SystemStructureError(f"cannot write {out}: {exc.strerror or exc}", "rpo.export") from None
 

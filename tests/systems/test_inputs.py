@@ -313,3 +313,11 @@ def test_image_string_errors(text, fragment):
         decode_image(text, "img_left")
     assert "\n" not in str(info.value)
 
+
+
+def test_export_out_is_one_line(shipped, tmp_path):
+    shipped("free_drift")
+    (tmp_path / "taken").write_text("mine")
+    (tmp_path / "folder.ssp").mkdir()
+    assert_refused(*cli("export", "free_drift", "--out", tmp_path / "taken" / "x.ssp"), "is an existing file")
+    assert_refused(*cli("export", "free_drift", "--out", tmp_path / "folder.ssp"), "cannot write", "Is a directory")
