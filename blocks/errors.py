@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from rpo.errors import RpoError
 
-__all__ = ["RpoError", "PortError", "ParameterError"]
+__all__ = ["RpoError", "PortError", "ParameterError", "StateError"]
 
 
 class PortError(RpoError, ValueError):
@@ -19,3 +19,7 @@ class PortError(RpoError, ValueError):
 
 class ParameterError(RpoError, ValueError):
     """A block parameter is unknown, of the wrong size or out of bounds."""
+
+
+class StateError(RpoError, ArithmeticError):
+    """A block's outputs (its state, seen from outside) are not finite: NaN or inf."""

@@ -14,6 +14,7 @@ Values cross a block boundary as plain Python: a ``real`` port of size 1 is a
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -21,7 +22,7 @@ from typing import Any, ClassVar, Mapping
 
 import numpy as np
 
-from rpo.blocks.errors import ParameterError, PortError
+from rpo.blocks.errors import ParameterError, PortError, StateError
 
 KINDS = ("real", "integer", "boolean", "string")
 
@@ -243,6 +244,12 @@ class Block:
 
     ``u`` and the returned mapping hold every port of the spec, in the Python
     form described in the module docstring.
+
+    Every subclass's ``initialize`` and ``step`` are wrapped once, at class
+    creation, by :func:`check_outputs`: a real output that is NaN or inf raises
+    :class:`~rpo.blocks.errors.StateError` naming the block, the port and the
+    time. A block thus stops at the step where its state went bad, not the
+    block downstream that reads it first; no block can skip the check.
     """
 
     spec: ClassVar[BlockSpec]
@@ -251,6 +258,13 @@ class Block:
     #: ``step`` themselves: the FMU wrapper then hands the values over unchecked
     #: instead of answering fmi2Discard.
     accepts_bad_inputs: ClassVar[bool] = False
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        for name in ("initialize", "step"):
+            method = cls.__dict__.get(name)
+            if method is not None and not getattr(method, "_checks_outputs", False):
+                setattr(cls, name, _checking_outputs(method, name))
 
     def __init__(self, params: Mapping[str, Any] | None = None) -> None:
         self.params = self.spec.resolve_params(params)
@@ -261,3 +275,55 @@ class Block:
     def step(self, t: float, dt: float, u: Mapping[str, Any]) -> dict[str, Any]:
         raise NotImplementedError
 
+
+def check_outputs(spec: BlockSpec, y: Mapping[str, Any], t: float, t_start: float | None = None) -> None:
+    """Raise if a real output of a block is NaN or inf.
+
+    Parameters
+    ----------
+    spec : BlockSpec
+        The block's declaration (its name and output ports).
+    y : mapping
+        Outputs by port name; ports missing from it are not checked.
+    t : float
+        Time of the outputs [s].
+    t_start : float, optional
+        Start of the step that produced them [s]; ``None`` for initial outputs.
+
+    Raises
+    ------
+    StateError
+        Naming the block, the first non-finite port with its value, the others and the time.
+    """
+    bad = [p.name for p in spec.outputs if p.kind == "real" and p.name in y and not _finite(y[p.name])]
+    if not bad:
+        return
+    when = f"t={t:.6g} s" + (" (initial outputs)" if t_start is None else f", the end of the step from t={t_start:.6g} s")
+    value = np.atleast_1d(np.asarray(y[bad[0]], dtype=float)).tolist()
+    also = f" (also not finite: {', '.join(bad[1:])})" if len(bad) > 1 else ""
+    raise StateError(f"block {spec.name}: output {bad[0]} not finite at {when}: {value}{also}")
+
+
+def _finite(value: Any) -> bool:
+    if isinstance(value, float):
+        return math.isfinite(value)
+    return bool(np.isfinite(value).all())
+
+
+def _checking_outputs(method: Any, name: str) -> Any:
+    # the one place where every block's outputs are checked: the FMU wrapper, the
+    # in-process master and direct callers all go through the block's own method
+    if name == "initialize":
+        @functools.wraps(method)
+        def checked(self: Block, t0: float, u: Mapping[str, Any]) -> dict[str, Any]:
+            y = method(self, t0, u)
+            check_outputs(self.spec, y, t0)
+            return y
+    else:
+        @functools.wraps(method)
+        def checked(self: Block, t: float, dt: float, u: Mapping[str, Any]) -> dict[str, Any]:
+            y = method(self, t, dt, u)
+            check_outputs(self.spec, y, t + dt, t)
+            return y
+    checked._checks_outputs = True
+    return checked

@@ -32,18 +32,23 @@ import sys
 from typing import Any, ClassVar
 
 import numpy as np
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from rpo.blocks.errors import PortError, RpoError
 from rpo.blocks.ports import Block, Port, coerce
 from rpo.fmus._describe import complete, initial_outputs
+from rpo.fmus._guard import GuardedSlave
 
 _VARIABLE = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}
 
 
-class BlockFmu(Fmi2Slave):
-    """Base class: an FMI 2.0 co-simulation slave around one block."""
+class BlockFmu(GuardedSlave):
+    """Base class: an FMI 2.0 co-simulation slave around one block.
+
+    Its FMI entry points never raise (:mod:`rpo.fmus._guard`: an exception
+    reaching pythonfmu's C wrapper corrupts the heap).
+    """
 
     block_class: ClassVar[type[Block]]
     author = "rpo-cosim"
@@ -179,6 +184,12 @@ class BlockFmu(Fmi2Slave):
             # every step: the master sees the message and stops cleanly.
             self._init_error = f"{self.instance_name}: {exc}"
             self.log(self._init_error, Fmi2Status.error)
+
+    def terminate(self) -> None:
+        # the getters' closures make each instance a reference cycle that only the cyclic
+        # GC frees, at some later collection; dropping the block now frees its buffers
+        # (the camera's renderer, the estimator's filters) when the master terminates
+        self.block = None
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._init_error is not None:

@@ -5,12 +5,14 @@ log. Every FMI failure becomes an :class:`~systems.errors.FmuStepError` that
 names the component, the time and the FMU's last log message. :func:`open_slaves`
 is a context manager that always calls ``terminate()`` and ``freeInstance()``
 on every instance, also on error paths (skipping them can corrupt memory at
-interpreter exit).
+interpreter exit), except on one that answered ``fmi2Fatal`` (FMI allows no
+further call; see :meth:`Slave.close`).
 """
 
 from __future__ import annotations
 
 import shutil
+import sys
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -54,6 +56,7 @@ class Slave:
             shutil.rmtree(self._dir, ignore_errors=True)
             raise
         self._state = "loaded"
+        self._fatal = False
         self.t = 0.0
         self.steps = 0
 
@@ -86,19 +89,27 @@ class Slave:
 
     def do_step(self, t: float, h: float) -> None:
         self.t = t
+        n_log = len(self.log)
         try:  # inline rather than through _call: this is the per-step hot path
             self._fmu.doStep(t, h)
         except Exception as exc:  # noqa: BLE001 - becomes an FmuStepError with the FMU's log
-            raise self._error("fmi2DoStep", exc) from None
+            raise self._error("fmi2DoStep", exc, n_log) from None
         self.steps += 1
 
     def close(self) -> None:
-        """Terminate (if initialised) and free the instance; never raises."""
+        """Terminate (if initialised) and free the instance; never raises.
+
+        After ``fmi2Fatal`` nothing is called: FMI 2.0 allows no call on such an
+        instance, and pythonfmu 0.7 has by then released its Python object, so
+        ``fmi2Terminate`` would use freed memory and ``fmi2FreeInstance`` free it
+        twice (heap corruption at exit). The instance is left allocated.
+        """
+        if self._fatal:
+            self._state = "loaded"
         try:
             if self._state in ("initializing", "stepping") and any(v.type == "String" for v in self.variables.values()):
-                # pythonfmu keeps the bytes of the last getString alive in a buffer that its
-                # destructor releases outside the GIL; an empty getString empties that buffer
-                # under the GIL first (observed: rare segfaults at a later garbage collection)
+                # pythonfmu keeps the bytes of the last getString in a buffer until the next
+                # getString or fmi2FreeInstance; an empty getString releases them now
                 self._fmu.getString([])
         except Exception:  # noqa: BLE001 - closing must go on whatever the FMU says
             pass
@@ -113,6 +124,11 @@ class Slave:
         except Exception:  # noqa: BLE001
             pass
         self._state = "closed"
+        # pythonfmu puts each instance's resources folder at the head of sys.path and never
+        # takes it out: a process that runs many FMUs would search hundreds of dead folders
+        resources = str(Path(self._dir) / "resources")
+        sys.path[:] = [p for p in sys.path if p != resources]
+        sys.path_importer_cache.pop(resources, None)
         shutil.rmtree(self._dir, ignore_errors=True)
 
     # -- values -----------------------------------------------------------------
@@ -156,13 +172,27 @@ class Slave:
         self.log.append(f"[{_STATUS[status] if 0 <= status < len(_STATUS) else status}] {text}")
 
     def _call(self, function: str, fn, *args, **kwargs):
+        n_log = len(self.log)
         try:
-            return fn(*args, **kwargs)
+            result = fn(*args, **kwargs)
         except Exception as exc:  # noqa: BLE001 - every failure becomes an FmuStepError
-            raise self._error(function, exc) from None
+            raise self._error(function, exc, n_log) from None
+        if len(self.log) > n_log and any(m.startswith(("[error]", "[fatal]")) for m in self.log[n_log:]):
+            # rpo FMUs never raise into pythonfmu's wrapper (that corrupts the heap): a failed
+            # getter or setter logs an error and returns fmi2OK with placeholder values
+            raise self._error(function, None, n_log)
+        return result
 
-    def _error(self, function: str, exc: Exception) -> FmuStepError:
+    def _error(self, function: str, exc: Exception | None, n_log: int) -> BaseException:
+        """The exception for a failed call, given the log's length before it."""
+        if any("KeyboardInterrupt" in m for m in self.log[n_log:]):
+            # Ctrl-C landed in Python code the FMU ran (most often the imports of the first
+            # fmi2Instantiate): the FMU reports it as its failure, but it is an interruption
+            return KeyboardInterrupt(f"{self.name}: interrupted during {function}")
+        if exc is None:
+            return FmuStepError(self.name, self.t, function, "error", self.log)
         if isinstance(exc, FMICallException):
+            self._fatal = self._fatal or exc.status == 4  # fmi2Fatal: see close()
             status = _STATUS[exc.status] if 0 <= exc.status < len(_STATUS) else str(exc.status)
             return FmuStepError(self.name, self.t, function, status, self.log)
         # ctypes / instantiate failures carry no FMI status
