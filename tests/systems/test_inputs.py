@@ -14,6 +14,7 @@ import re
 import zipfile
 from pathlib import Path
 
+import fmpy
 import numpy as np
 import pytest
 
@@ -82,7 +83,7 @@ BROKEN_FMUS = {
     "bad modelDescription": (lambda src, dst: rewrite_fmu(src, dst, edit_md=lambda t: t[: len(t) // 2]),
                              "invalid modelDescription.xml"),
     "wrong modelIdentifier": (lambda src, dst: rewrite_fmu(src, dst, edit_md=_sub(
-        r'modelIdentifier="\w+"', 'modelIdentifier="Elsewhere"')), "no binary binaries/linux64/Elsewhere.so"),
+        r'modelIdentifier="\w+"', 'modelIdentifier="Elsewhere"')), f"no binary binaries/{fmpy.platform}/Elsewhere{fmpy.sharedLibraryExtension}"),
     "no binary": (lambda src, dst: rewrite_fmu(src, dst, drop=("binaries/",)), "no binary"),
     "no resources": (lambda src, dst: rewrite_fmu(src, dst, drop=("resources/",)), "resources/ are missing"),
     "no script": (lambda src, dst: rewrite_fmu(src, dst, drop=("resources/rpo_testramp_fmu.py",)),
@@ -136,7 +137,7 @@ def test_component_source_not_an_fmu(source, fragment, tmp_path):
 
 def test_info_of_a_broken_fmu_is_one_line(ramp_fmu, tmp_path):
     bad = rewrite_fmu(ramp_fmu, tmp_path / "RpoTestRamp.fmu", drop=("binaries/",))
-    assert_refused(*cli("info", bad), "RpoTestRamp.fmu: no binary binaries/linux64/RpoTestRamp.so")
+    assert_refused(*cli("info", bad), f"RpoTestRamp.fmu: no binary binaries/{fmpy.platform}/RpoTestRamp")
 
 
 def test_the_build_stamps_the_guid(ramp_fmu):
