@@ -4,6 +4,10 @@ The output is what libcosim's ``ssp_parser`` reads: literal ``ssd:/ssc:/ssv:/
 osp:`` prefixes, an ``ssd:Connector`` (with its ``ssc:`` type) for every
 connected variable, parameters inline as ``ssv:ParameterSet``, each step as an
 ``osp:StepSizeHint`` and the base step as ``osp:FixedStepAlgorithm``.
+
+A ``Real`` connector carries the ``unit`` of its FMU variable, and the units
+used are defined once in ``ssd:Units`` (``ssc:Unit`` with ``ssc:BaseUnit``
+exponents), copied from the FMUs' ``UnitDefinitions``.
 """
 
 from __future__ import annotations
@@ -13,12 +17,16 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
+from fmpy import read_model_description
 from lxml import etree
 
+from rpo.systems.errors import SystemStructureError
 from rpo.systems.ssp.xml import NS, OSP_ANNOTATION, RPO_ANNOTATION, q
 from rpo.systems.structure import Component, SystemStructure, variables
 
 _TYPES = {bool: "Boolean", int: "Integer", float: "Real", str: "String"}
+# FMI 2.0 BaseUnit attributes, which SSP 1.0's ssc:BaseUnit shares
+_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
 
 
 def write_ssd(structure: SystemStructure, path: str | Path, fmu_source=None) -> Path:
@@ -67,6 +75,7 @@ def _document(structure: SystemStructure, fmu_source) -> etree._Element:
         # rpo's own annotation (other tools skip unknown annotation types)
         ann = etree.SubElement(etree.SubElement(system, q("ssd:Annotations")), q("ssc:Annotation"), type=RPO_ANNOTATION)
         etree.SubElement(ann, q("rpo:InitializationOrder"), components=" ".join(structure.initialization_order))
+    _units(root, structure)
     exp = etree.SubElement(root, q("ssd:DefaultExperiment"), startTime=repr(float(structure.start_time)))
     if structure.stop_time is not None:
         exp.set("stopTime", repr(float(structure.stop_time)))
@@ -85,7 +94,10 @@ def _component(parent, structure: SystemStructure, comp: Component, source: str)
         connectors = etree.SubElement(el, q("ssd:Connectors"))
         for var, kind in dict.fromkeys(used):
             con = etree.SubElement(connectors, q("ssd:Connector"), name=var, kind=kind)
-            etree.SubElement(con, q(f"ssc:{_type_of(fmi_vars, var, None)}"))
+            typed = etree.SubElement(con, q(f"ssc:{_type_of(fmi_vars, var, None)}"))
+            unit = getattr(fmi_vars.get(var), "unit", None)
+            if unit and typed.tag == q("ssc:Real"):
+                typed.set("unit", unit)
     if comp.params:
         pvals = etree.SubElement(etree.SubElement(etree.SubElement(el, q("ssd:ParameterBindings")),
                                                   q("ssd:ParameterBinding")), q("ssd:ParameterValues"))
@@ -100,6 +112,40 @@ def _component(parent, structure: SystemStructure, comp: Component, source: str)
             etree.SubElement(p, q(f"ssv:{kind}"), value=_literal(value, kind))
     step = structure.step_of(comp)
     etree.SubElement(_osp_annotation(el), q("osp:StepSizeHint"), value=repr(float(step)))
+
+
+def _units(root: etree._Element, structure: SystemStructure) -> None:
+    """``ssd:Units`` (after ``ssd:System``, SSP's order) defining each connector's unit."""
+    reals = [el for el in root.iter(q("ssc:Real")) if el.get("unit")]
+    used = {el.get("unit") for el in reals}
+    defined: dict[str, dict[str, str]] = {}
+    for comp in structure.components:
+        for name, base in _fmu_units(comp.fmu).items():
+            if name in used and defined.setdefault(name, base) != base:
+                raise SystemStructureError(f"unit {name!r}: {comp.fmu.name} defines it as {base}, "
+                                           f"another FMU as {defined[name]}", structure.name)
+    for el in reals:
+        if el.get("unit") not in defined:  # an FMU without UnitDefinitions: nothing to copy
+            del el.attrib["unit"]
+    if not defined:
+        return
+    units = etree.Element(q("ssd:Units"))
+    for name in sorted(defined):
+        etree.SubElement(etree.SubElement(units, q("ssc:Unit"), name=name), q("ssc:BaseUnit"), defined[name])
+    root.find(q("ssd:System")).addnext(units)
+
+
+def _fmu_units(fmu: Path) -> dict[str, dict[str, str]]:
+    """The FMU's UnitDefinitions: name -> BaseUnit attributes (non-default only)."""
+    if not fmu.is_file():
+        return {}
+    out = {}
+    for unit in read_model_description(str(fmu), validate=False).unitDefinitions:
+        base = unit.baseUnit
+        attrs = {a: repr(getattr(base, a)) if a in ("factor", "offset") else str(getattr(base, a))
+                 for a in _BASE_UNITS if base is not None and getattr(base, a) != (1.0 if a == "factor" else 0)}
+        out[unit.name] = attrs
+    return out
 
 
 def _osp_annotation(parent) -> etree._Element:
