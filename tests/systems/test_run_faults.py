@@ -83,19 +83,22 @@ def stderr_errors(stderr: str) -> list[str]:
             and not line.startswith("rpo: running")]
 
 
-def test_sigterm_mid_run_keeps_whole_lines_and_removes_every_temporary_folder(free_drift_ssp, tmp_path,
-                                                                              private_tmp):
+@pytest.mark.parametrize("signum, code, line", [
+    (signal.SIGTERM, 143, "rpo: terminated by SIGTERM (results so far are on disk)"),
+    (signal.SIGINT, 130, "rpo: interrupted (results so far are on disk)")], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_mid_run_keeps_whole_lines_and_removes_every_temporary_folder(free_drift_ssp, tmp_path,
+                                                                               private_tmp, signum, code, line):
     out = tmp_path / "out"
     proc = start(free_drift_ssp, out)
     try:
         wait_for_rows(out / "results.csv", 50, proc)
         assert {p.name[:8] for p in private_tmp.iterdir()} == {"rpo-ssp-", "rpo-fmu-"}  # the run holds both
-        proc.send_signal(signal.SIGTERM)
+        proc.send_signal(signum)
         _, stderr = proc.communicate(timeout=60)
     finally:
         proc.kill()
-    assert proc.returncode == 143, stderr
-    assert stderr_errors(stderr) == ["rpo: terminated by SIGTERM (results so far are on disk)"]
+    assert proc.returncode == code, stderr
+    assert stderr_errors(stderr) == [line]
     assert assert_whole_csv(out / "results.csv") > 50
     assert list(private_tmp.iterdir()) == []
 
