@@ -99,6 +99,8 @@ def merge(folder: str | Path, table_schema) -> Path:
     os.replace(tmp, folder / TABLE)
     for p in parts:  # only once the merged table holds them
         p.unlink()
+    if (folder / PARTS).is_dir() and not any((folder / PARTS).iterdir()):
+        (folder / PARTS).rmdir()
     return folder / TABLE
 
 

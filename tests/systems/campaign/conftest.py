@@ -20,6 +20,16 @@ def tiny():
     return prepare(TINY)
 
 
+@pytest.fixture(scope="session")
+def fmu_variables(tiny):
+    """FMI variables of free_drift's components, by component name (for ``spec.resolve``)."""
+    from rpo.systems.api import load_system
+    from rpo.systems.structure import variables
+
+    structure = load_system("free_drift", fmu_dir=tiny[1], build=False)
+    return {c.name: variables(c.fmu) for c in structure.components}
+
+
 @pytest.fixture()
 def write_campaign(tmp_path):
     """``write_campaign(text) -> path``: a campaign file in a temp folder."""

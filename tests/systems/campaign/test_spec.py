@@ -6,7 +6,7 @@ import pytest
 
 from rpo.systems.campaign.errors import CampaignError
 from rpo.systems.campaign.execute import prepare
-from rpo.systems.campaign.spec import parse_campaign
+from rpo.systems.campaign.spec import parse_campaign, resolve
 
 HEAD = '[campaign]\nsystem = "free_drift"\nruns = 4\nseed = 1\n'
 
@@ -66,7 +66,14 @@ def test_bad_head_is_one_line_error(head, message):
     ('[metrics.m]\ncolumn = "dynamics.r_TC_X"\n', "[metrics.m]: dynamics has no variable 'r_TC_X'"),
     ('[campaign.set]\n"dynamics.altitude" = 1.0\n', "[campaign.set]: dynamics has no variable 'altitude'"),
 ])
-def test_unknown_parameters_and_wrong_sizes_against_the_fmus(write_campaign, body, message, tiny):
+def test_unknown_parameters_and_wrong_sizes_against_the_fmus(body, message, fmu_variables):
     with pytest.raises(CampaignError) as err:
-        prepare(write_campaign(HEAD + body))
+        resolve(parse_campaign(HEAD + body), fmu_variables)
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.fmu
+def test_prepare_checks_the_file_against_the_built_fmus(write_campaign, tiny):
+    path = write_campaign(HEAD + '[dispersions."dynamics.r_TC_H0"]\nkind = "ball"\ncenter = [0, 18]\nradius = 1.0\n')
+    with pytest.raises(CampaignError, match=r"gives 2 value\(s\), dynamics.r_TC_H0 has 3$"):
+        prepare(path)

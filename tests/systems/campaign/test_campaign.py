@@ -1,0 +1,98 @@
+"""Campaigns on a LocalCluster: the table, determinism, resume, a worker killed mid-run."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from rpo.systems.campaign import CampaignError, CampaignOptions, read_table, run_campaign
+from rpo.systems.campaign.runner import READBACK
+
+pytestmark = pytest.mark.fmu
+TINY = Path(__file__).resolve().parent / "free_drift_tiny.toml"
+VOLATILE = ("wall_time", "worker")  # the only columns that may differ between two runs of a campaign
+
+
+def _stable(table):
+    return [{k: v for k, v in row.items() if k not in VOLATILE} for row in table.to_pylist()]
+
+
+@pytest.fixture(scope="module")
+def two_workers(tmp_path_factory):
+    out = tmp_path_factory.mktemp("two") / "tiny"
+    path = run_campaign(TINY, CampaignOptions(out=out, workers=2, progress=False))
+    return out, *read_table(path)
+
+
+def test_local_cluster_campaign_gives_one_row_per_run(two_workers):
+    out, table, meta = two_workers
+    rows = table.to_pylist()
+    assert [r["index"] for r in rows] == list(range(8)) and not (out / "parts").exists()
+    assert [r["status"] for r in rows] == ["ok"] * 7 + ["failed"]  # run 7: ecc = 1.5, refused by the FMU
+    assert "ecc must be <= 0.9" in rows[7]["reason"] and rows[7]["final_range"] is None
+    for r in rows[:7]:
+        assert all(r[READBACK + c] == r[c] for c in meta["dispersed"])
+        assert r["passed"] == (16.5 <= r["final_range"] <= 19.5) == r["pass:final_range"]
+        assert r["reason"] == ("" if r["passed"] else r["reason"]) and r["command"].startswith("rpo run free_drift")
+    assert 0 < sum(r["passed"] for r in rows) < 7  # the criterion separates the runs
+    assert meta["metrics"] == ["final_range", "max_x"] and "dynamics.q_TH0[4]" in meta["dispersed"]
+    assert (out / "campaign.toml").read_text() == TINY.read_text() and len(list((out / "fmus").glob("*.fmu"))) == 4
+
+
+def test_one_and_two_workers_give_the_same_table(two_workers, tmp_path):
+    _, table2, _ = two_workers
+    table1, _ = read_table(run_campaign(TINY, CampaignOptions(out=tmp_path / "one", workers=1, progress=False)))
+    assert _stable(table1) == _stable(table2)
+
+
+def test_resume_runs_only_the_missing_runs(two_workers, tmp_path):
+    import pyarrow.parquet as pq
+
+    src, full, _ = two_workers
+    out = tmp_path / "tiny"
+    shutil.copytree(src, out)
+    # as after Ctrl-C: runs 0-4 merged, run 5 as a part, runs 6 and 7 never finished
+    pq.write_table(full.slice(0, 5), out / "campaign.parquet")
+    (out / "parts").mkdir()
+    pq.write_table(full.slice(5, 1), out / "parts" / "run-000005.parquet")
+    with pytest.raises(CampaignError, match="already holds campaign 'free_drift_tiny': --resume"):
+        run_campaign(TINY, CampaignOptions(out=out, workers=1, progress=False))
+    resumed, _ = read_table(run_campaign(TINY, CampaignOptions(out=out, workers=1, progress=False, resume=True)))
+    assert resumed.slice(0, 6).to_pylist() == full.slice(0, 6).to_pylist()  # wall_time too: not run again
+    assert _stable(resumed) == _stable(full)
+    assert resumed.column("worker").to_pylist()[6:] != full.column("worker").to_pylist()[6:]
+
+
+def test_a_worker_killed_mid_run_loses_only_that_run(tmp_path):
+    from distributed import Client, LocalCluster
+
+    slow = tmp_path / "slow.toml"  # ~0.3 s a run, so that a kill finds a run in progress
+    slow.write_text(TINY.read_text().replace("stop_time = 10.0", "stop_time = 60.0"))
+    out, killed = tmp_path / "slow", []
+
+    def kill_one(client):
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not list((out / "parts").glob("run-*.parquet")):
+            time.sleep(0.05)
+        busy = [w for w, keys in client.processing().items() if keys]
+        pids = client.run(os.getpid, workers=busy[:1])
+        for pid in pids.values():
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
+            Client(cluster) as client:
+        killer = threading.Thread(target=kill_one, args=(client,))
+        killer.start()
+        path = run_campaign(slow, CampaignOptions(out=out, scheduler=cluster.scheduler_address, progress=False))
+        killer.join()
+    rows = read_table(path)[0].to_pylist()
+    assert killed and [r["index"] for r in rows] == list(range(8))
+    assert [r["status"] for r in rows] == ["ok"] * 7 + ["failed"], [r["reason"] for r in rows]
+    assert str(killed[0]) not in {r["worker"].split(":")[1] for r in rows}  # no row came from the killed process
