@@ -51,6 +51,7 @@ from rpo.systems.master.observers import read_results
 from rpo.systems.master.options import RunOptions
 from rpo.systems.master.scheduler import gauss_seidel_order
 from rpo.systems.master.slaves import Slave, open_slaves
+from rpo.systems.master.units import UnitsSidecar
 from rpo.systems.outputs import claim
 from rpo.systems.structure import SystemStructure, vector_elements
 
@@ -158,7 +159,9 @@ def execute(system: Any, open_all: Callable[[list], ContextManager[dict[str, Any
     wall0 = time.perf_counter()
     # the folder is claimed before any FMU loads; SIGTERM is held off FMU code (interrupts.py)
     with folder, interrupts.orderly_stop(), interrupts.deferred(), open_all(system.components) as slaves:
-        cpu = _loop(system, slaves, watchers, options, n_ticks, k_out)
+        # the units sidecar needs the slaves' model descriptions: made once they are open
+        units = [UnitsSidecar(csv.path.with_name("results.units.json"), slaves)] if csv is not None else []
+        cpu = _loop(system, slaves, watchers + units, options, n_ticks, k_out)
         steps = {name: s.steps for name, s in slaves.items()}
     interrupts.check()  # a SIGTERM during the clean-up
     return RunResult(csv.path if csv else None, time.perf_counter() - wall0, n_ticks * system.base_step, steps,
