@@ -12,8 +12,10 @@ further call; see :meth:`Slave.close`).
 from __future__ import annotations
 
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
@@ -66,8 +68,9 @@ class Slave:
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
-        self._state = "instantiated"
+        with _sigint_held():
+            self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+            self._state = "instantiated"
 
     def setup(self, start_time: float) -> None:
         self.t = start_time
@@ -197,6 +200,30 @@ class Slave:
             return FmuStepError(self.name, self.t, function, status, self.log)
         # ctypes / instantiate failures carry no FMI status
         return FmuStepError(self.name, self.t, function, "error", self.log + [str(exc)])
+
+
+@contextmanager
+def _sigint_held() -> Iterator[None]:
+    """Hold Ctrl-C during the block, then deliver it to the previous handler.
+
+    fmi2Instantiate runs the FMU's Python script, whose imports take seconds
+    the first time: a KeyboardInterrupt raised there is caught by pythonfmu,
+    which reports "Fatal py exception ... unknown error" (a signal's
+    KeyboardInterrupt carries no value) and fails the instantiation, so the
+    interruption would be blamed on the FMU. Held here, it is raised by the
+    master once the call has returned. Main thread only (signals go there).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_DFL if previous is None else previous)
+        if received:
+            signal.raise_signal(signal.SIGINT)  # whatever was installed: KeyboardInterrupt by default
 
 
 @contextmanager

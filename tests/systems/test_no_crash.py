@@ -1,0 +1,107 @@
+"""No crash, and the right component blamed (issue 10).
+
+The heap tests run a child under ``PYTHONMALLOC=debug`` and ``MALLOC_CHECK_=3``:
+before the fix, a Python exception inside an FMU call freed the pythonfmu
+instance twice and the child died at exit (segfault or glibc abort) after
+printing a clean error.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+import rpo
+from rpo.systems.errors import FmuStepError
+
+pytestmark = pytest.mark.fmu
+
+# ten cycles: without the fix the child died in 10 of 10 runs with 10 cycles (plain malloc)
+CHILD = textwrap.dedent('''
+    import sys
+    from pathlib import Path
+    if sys.argv[2] == "unguarded":  # as a third-party pythonfmu FMU: exceptions reach the C wrapper
+        import rpo.fmus._guard
+        rpo.fmus._guard.ENTRY_POINTS.clear()
+    from rpo.systems.errors import FmuStepError
+    from rpo.systems.master.slaves import Slave
+    from rpo.systems.structure import Component
+    for _ in range(10):
+        s = Slave(Component(name="controller", fmu=Path(sys.argv[1])))
+        try:
+            s.instantiate(); s.setup(0.0); s.enter_initialization(); s.exit_initialization()
+            # pythonfmu's get_real raises TypeError for a value reference that is not a Real
+            vr = next(v.valueReference for v in s.variables.values() if v.type != "Real")
+            s.get_typed("Real", [vr])
+        except FmuStepError as exc:
+            print(exc.status)
+        finally:
+            s.close()
+''')
+
+
+def _child(*args: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONMALLOC="debug", MALLOC_CHECK_="3")
+    return subprocess.run([sys.executable, "-c", CHILD, *args], capture_output=True, text=True, timeout=300, env=env)
+
+
+def test_an_exception_inside_an_rpo_fmu_is_an_error_not_a_heap_corruption(shipped):
+    fmu = shipped("truth_loop").component("controller").fmu
+    proc = _child(str(fmu), "guarded")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split() == ["error"] * 10  # logged by the guard, read from the log by the master
+
+
+def test_the_master_calls_nothing_on_an_instance_after_fmi2_fatal(shipped):
+    fmu = shipped("truth_loop").component("controller").fmu
+    proc = _child(str(fmu), "unguarded")
+    assert proc.returncode == 0, proc.stderr[-2000:]  # was a segfault: terminate/free after the wrapper freed it
+    assert proc.stdout.split() == ["fatal"] * 10
+
+
+def test_a_blown_up_state_is_blamed_on_the_dynamics_when_it_happens(shipped, tmp_path):
+    shipped("proximity")
+    with pytest.raises(FmuStepError) as err:
+        rpo.run("proximity", stop_time=6.0, out=tmp_path, progress=False, set={"dynamics.v_TC_H0": [1e300, 0.0, 0.0]})
+    # not the camera at t = 5 s, which was the first to read the NaN
+    assert err.value.component == "dynamics" and err.value.t == 0.0
+    assert "output r_TC_H not finite at t=0.1 s" in str(err.value)
+    assert len(str(err.value).splitlines()) == 1
+
+
+def test_a_blown_up_open_system_fails_instead_of_writing_nan(shipped, tmp_path):
+    shipped("free_drift")
+    with pytest.raises(FmuStepError, match=r"^dynamics at t=0 s: fmi2DoStep returned discard: .*not finite at t=0\.1 s"):
+        rpo.run("free_drift", stop_time=1.0, out=tmp_path, progress=False, set={"dynamics.v_TC_H0": [1e300, 0, 0]})
+
+
+SIGINT_CHILD = textwrap.dedent('''
+    import os, signal, sys
+    import rpo
+    from rpo.errors import RpoError
+
+    def hook(event, args):
+        # a real Ctrl-C, delivered while fmi2Instantiate imports the FMU's script: the
+        # Python code pythonfmu runs gets the KeyboardInterrupt and the FMU reports a failure
+        if event == "import" and args[0] == "rpo_dynamics_fmu":
+            os.kill(os.getpid(), signal.SIGINT)
+    sys.addaudithook(hook)
+    try:
+        rpo.run("free_drift", stop_time=1.0, out=sys.argv[1], progress=False)
+    except KeyboardInterrupt as exc:
+        print("interrupted:", exc)
+    except RpoError as exc:
+        print("blamed:", exc)
+''')
+
+
+def test_ctrl_c_during_start_up_is_an_interruption_not_an_fmu_error(shipped, tmp_path):
+    shipped("free_drift")
+    proc = subprocess.run([sys.executable, "-c", SIGINT_CHILD, str(tmp_path)], capture_output=True, text=True,
+                          timeout=300)
+    # held over the call and raised by the master: not "fmi2Instantiate returned error: ... unknown error"
+    assert proc.stdout.strip() == "interrupted:", proc.stdout + proc.stderr
