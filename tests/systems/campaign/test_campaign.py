@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from rpo.systems.campaign import CampaignError, CampaignOptions, read_table, run_campaign
+from rpo.systems.campaign import CampaignError, CampaignOptions, read_table, rerun, run_campaign
 from rpo.systems.campaign.runner import READBACK
 
 pytestmark = pytest.mark.fmu
@@ -96,3 +96,18 @@ def test_a_worker_killed_mid_run_loses_only_that_run(tmp_path):
     assert killed and [r["index"] for r in rows] == list(range(8))
     assert [r["status"] for r in rows] == ["ok"] * 7 + ["failed"], [r["reason"] for r in rows]
     assert str(killed[0]) not in {r["worker"].split(":")[1] for r in rows}  # no row came from the killed process
+
+
+def test_rerun_repeats_a_case_here_and_prints_its_rpo_run_line(two_workers, capsys):
+    from rpo.systems.cli import main
+
+    out, table, _ = two_workers
+    assert main(["campaign", str(TINY), "--out", str(out), "--rerun", "3"]) == 0
+    row = table.to_pylist()[3]
+    assert capsys.readouterr().out.strip() == row["command"]
+    assert (out / "rerun-3" / "results.csv").is_file()
+    assert read_table(out)[0].to_pylist()[3] == row  # the campaign's table is left as it was
+    again = rerun(TINY, 3, out)  # the same case, here: the same row
+    assert {k: again[k] for k in row if k not in VOLATILE} == {k: v for k, v in row.items() if k not in VOLATILE}
+    # the line itself repeats the run: the drawn start position is what rpo run would set
+    assert f"dynamics.r_TC_H0={row['dynamics.r_TC_H0[1]']!r},{row['dynamics.r_TC_H0[2]']!r}," in row["command"]
