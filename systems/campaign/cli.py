@@ -40,7 +40,7 @@ def _cmd_campaign(args) -> int:
     from rpo.systems.campaign.shipped import campaign_file
     from rpo.systems.campaign.table import read_table
 
-    args.file = campaign_file(args.file)  # a shipped name (proximity_dispersions) or a file
+    given, args.file = args.file, campaign_file(args.file)  # a shipped name (proximity_dispersions) or a file
     if args.rerun is not None:
         row = rerun(args.file, args.rerun, args.out, args.runs)
         print(row["command"])
@@ -56,7 +56,7 @@ def _cmd_campaign(args) -> int:
           f"{status.count('timeout')} timeout; {sum(passed)} passed; table {path}")
     from rpo.systems.campaign.report import write_report
 
-    print(f"rpo campaign: report {write_report(path.parent, args.file)}")
+    print(f"rpo campaign: report {write_report(path.parent, given)}")
     return 0
 
 

@@ -139,7 +139,8 @@ def scatter(t, metric: str, inputs: list[str], path: Path) -> Path | None:
         _bounds(ax, t.criteria.get(metric), horizontal=True)
         ax.set_xlabel(label(name, t.units), fontsize=8)
         ax.tick_params(labelsize=7)
-        ax.xaxis.get_major_formatter().set_useOffset(False)
+        # plain numbers: an offset or a "1e-5" multiplier lands under the neighbouring panel
+        ax.ticklabel_format(axis="x", style="plain", useOffset=False)
         ax.locator_params(axis="x", nbins=4)
     for row in axes:
         row[0].set_ylabel(label(metric, t.units), fontsize=8)

@@ -309,10 +309,11 @@ def _worst(t: CampaignTable, rerun: str, n: int) -> list[str]:
              "nearest a bound. Each repeats with either command.", ""]
     for i in worst_cases(t, n):
         k = int(t.columns["index"][i])
-        values = ", ".join(f"{m} = {t.columns[m][i]:.4g}" + (f" {t.units[m]}" if t.units.get(m) else "")
+        values = ", ".join(f"`{m}` = {t.columns[m][i]:.4g}" + (f" {t.units[m]}" if t.units.get(m, "1") != "1" else "")
                            for m in t.metrics if np.isfinite(t.columns[m][i]))
+        reason = t.columns["reason"][i]
         lines += [f"### Run {k}: {t.columns['status'][i]}{'' if t.columns['passed'][i] else ', not passed'}", "",
-                  f"{values or 'no metrics'}. {_cell(t.columns['reason'][i])}", "", "```",
+                  f"- metrics: {values or 'none'}", *([f"- why: {_cell(reason)}"] if reason else []), "", "```",
                   f"{rerun} {k}", str(t.columns["command"][i]), "```", ""]
     return lines
 
