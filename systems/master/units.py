@@ -10,11 +10,11 @@ Booleans, and Reals without a unit).
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any, Mapping
 
 from rpo.systems.master.observers import Observer
+from rpo.systems.outputs import write_atomic
 
 
 def column_units(slaves: Mapping[str, Any], columns: list[str]) -> dict[str, str | None]:
@@ -43,12 +43,16 @@ class UnitsSidecar(Observer):
         Where to write, normally beside ``results.csv``.
     slaves : mapping of str to slave
         The run's slaves, by component name (read once, at the start).
+
+    Raises
+    ------
+    OutputError
+        From ``on_start``: the folder is not writable or the disk is full.
     """
 
     def __init__(self, path: str | Path, slaves: Mapping[str, Any]) -> None:
         self.path, self._slaves = Path(path), slaves
 
     def on_start(self, columns, t0, t_stop):
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        tmp.write_text(json.dumps(column_units(self._slaves, list(columns)), indent=1) + "\n")
-        os.replace(tmp, self.path)  # never a half-written file
+        # atomic: a reader never sees half a file; a failed write is an OutputError
+        write_atomic(self.path, json.dumps(column_units(self._slaves, list(columns)), indent=1) + "\n")
