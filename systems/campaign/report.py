@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from rpo.errors import RpoError
+from rpo.systems.campaign.errors import CampaignError
 from rpo.systems.campaign.plots import histograms, label, scatter
 from rpo.systems.campaign.table import read_table
 
@@ -233,6 +234,8 @@ def write_report(folder: str | Path, campaign_file: str | Path | None = None, n_
         ``folder/report.md``.
     """
     folder = Path(folder)
+    if not folder.is_dir():
+        raise CampaignError(f"{folder}: no campaign table here (not a folder)")
     t = load(folder)
     figures = folder / "figures"
     figures.mkdir(exist_ok=True)

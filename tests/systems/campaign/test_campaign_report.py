@@ -132,3 +132,14 @@ def test_report_page_and_figures(folder):
     for png in ("histograms.png", "scatter_final_y.png", "scatter_max_range.png"):
         assert (folder / "figures" / png).stat().st_size > 10_000
         assert f"figures/{png}" in text
+
+
+def test_campaign_report_command(folder, capsys):
+    from rpo.systems.campaign.report import main as report_main
+    from rpo.systems.cli import main
+
+    (folder / "report.md").unlink(missing_ok=True)
+    assert main(["campaign-report", str(folder), "--worst", "1"]) == 0
+    assert (folder / "report.md").read_text().count("### Run ") == 1
+    assert report_main([str(folder / "nowhere")]) == 2
+    assert "nowhere: no campaign table here" in capsys.readouterr().err
