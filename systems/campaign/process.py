@@ -15,6 +15,7 @@ import hashlib
 import json
 import os
 import select
+import socket
 import subprocess
 import sys
 import tempfile
@@ -140,7 +141,8 @@ def run_task(case: Mapping[str, Any], timeout: float, fmus: Mapping[str, bytes] 
     proc = getattr(_local, "proc", None)
     if proc is None:
         proc = _local.proc = RunProcess(_log_path(case))
-    return proc.run(case, timeout)
+    # the Dask worker process, not its run process (replaced every 50 runs): which worker ran it
+    return {**proc.run(case, timeout), "worker": f"{socket.gethostname()}:{os.getpid()}"}
 
 
 def _log_path(case: Mapping[str, Any]) -> Path | None:

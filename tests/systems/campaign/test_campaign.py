@@ -80,11 +80,12 @@ def test_a_worker_killed_mid_run_loses_only_that_run(tmp_path):
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and not list((out / "parts").glob("run-*.parquet")):
             time.sleep(0.05)
-        busy = [w for w, keys in client.processing().items() if keys]
-        pids = client.run(os.getpid, workers=busy[:1])
-        for pid in pids.values():
-            os.kill(pid, signal.SIGKILL)
-            killed.append(pid)
+        worker, keys = next((w, k) for w, k in client.processing().items() if k)
+        pid = client.run(os.getpid, workers=[worker])[worker]
+        running = [int(str(k).rsplit("-", 1)[1]) for k in keys]
+        os.kill(pid, signal.SIGKILL)
+        # mid-run: the runs it held had not finished
+        killed.append((pid, [i for i in running if not (out / "parts" / f"run-{i:06d}.parquet").exists()]))
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
@@ -93,9 +94,11 @@ def test_a_worker_killed_mid_run_loses_only_that_run(tmp_path):
         path = run_campaign(slow, CampaignOptions(out=out, scheduler=cluster.scheduler_address, progress=False))
         killer.join()
     rows = read_table(path)[0].to_pylist()
-    assert killed and [r["index"] for r in rows] == list(range(8))
+    (pid, lost), = killed
+    assert lost and [r["index"] for r in rows] == list(range(8))
     assert [r["status"] for r in rows] == ["ok"] * 7 + ["failed"], [r["reason"] for r in rows]
-    assert str(killed[0]) not in {r["worker"].split(":")[1] for r in rows}  # no row came from the killed process
+    # the runs it lost ran again on another worker (or on its replacement)
+    assert all(rows[i]["worker"].split(":")[1] != str(pid) for i in lost)
 
 
 def test_rerun_repeats_a_case_here_and_prints_its_rpo_run_line(two_workers, capsys):
