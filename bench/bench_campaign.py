@@ -118,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from distributed import Client, LocalCluster
 
+    # the ratios mean something only on an idle machine: say how busy it was
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at start")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         short, timeout = _cases(folder, args.runs, args.stop_time)
@@ -160,6 +162,7 @@ def main(argv: list[str] | None = None) -> int:
             trace = [r[w] for r in rss[1:]]
             print(f"worker memory over {args.memory_runs} runs, {w}: "
                   + " ".join(f"{m:.0f}" for m in trace) + f" MiB; last / after first tenth: {trace[-1] / first:.2f}")
+    print(f"machine: load average {os.getloadavg()[0]:.1f} at the end")
     return 0
 
 
