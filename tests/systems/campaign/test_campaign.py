@@ -47,8 +47,12 @@ def test_local_cluster_campaign_gives_one_row_per_run(two_workers):
 
 def test_one_and_two_workers_give_the_same_table(two_workers, tmp_path):
     _, table2, _ = two_workers
-    table1, _ = read_table(run_campaign(TINY, CampaignOptions(out=tmp_path / "one", workers=1, progress=False)))
+    # --keep csv as well: recording every output (not only the metrics' columns) changes nothing
+    options = CampaignOptions(out=tmp_path / "one", workers=1, progress=False, keep="csv")
+    table1, _ = read_table(run_campaign(TINY, options))
     assert _stable(table1) == _stable(table2)
+    assert sorted(p.parent.name for p in (tmp_path / "one" / "runs").glob("*/results.csv")) == \
+        [f"{i:05d}" for i in range(8)]
 
 
 def test_resume_runs_only_the_missing_runs(two_workers, tmp_path):
