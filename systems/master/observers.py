@@ -155,7 +155,9 @@ def read_results(path: str | Path, stamp: tuple | None = None) -> np.ndarray:
         raise OutputError(f"{path}: changed or removed since the run wrote it; run again to read its samples")
     try:
         with open(path, newline="") as f:
-            names = next(csv.reader([f.readline()]))
+            names = next(csv.reader([f.readline()]), [])
+            if not names or names[0] != "time":
+                raise ValueError("no header line starting with time")
             dtype = np.dtype([(n, np.float64) for n in names])
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)  # a run stopped before its first row: empty
