@@ -25,17 +25,28 @@ See docs/control-design.md.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import control
 import numpy as np
 from scipy.optimize import brentq
 
 from rpo.blocks.constants import R_E, mean_motion
+from rpo.blocks.errors import ParameterError
 
 #: ``x`` with ``(1 + x) e^-x = 0.02``: 2 % settling of a double pole from rest, ``t_s = X_2PC / p``.
 X_2PC = brentq(lambda x: (1.0 + x) * math.exp(-x) - 0.02, 1.0, 20.0)
 #: Mean motion of the design's circular orbit [rad/s]: 500 km, the scenarios' ``altitude_m``.
 N_DESIGN = mean_motion(R_E + 500e3)
+
+
+#: Signal names of :func:`cw_model`: state = output ``[r_TC_H, v_TC_H]`` in {H}, input ``F_H``.
+CW_STATES = ("x", "y", "z", "vx", "vy", "vz")
+CW_INPUTS = ("F_x", "F_y", "F_z")
+#: Signal names of :func:`attitude_model`: state = output ``[phi, omega]`` in {C}, input ``T_C``.
+ATT_STATES = ("phi_x", "phi_y", "phi_z", "omega_x", "omega_y", "omega_z")
+ATT_INPUTS = ("T_x", "T_y", "T_z")
+AXES = ("x", "y", "z")
 
 
 def cw_model(n: float, m: float) -> control.StateSpace:
@@ -51,17 +62,22 @@ def cw_model(n: float, m: float) -> control.StateSpace:
     Returns
     -------
     control.StateSpace
-        6 states (position [m], Hill-frame velocity [m/s] in {H}: X radial,
-        Y along-track, Z orbit normal), 3 inputs (force in {H}), full-state
-        output.
+        ``"cw"``: states and outputs ``x, y, z`` (``r_TC_H`` [m], X radial,
+        Y along-track, Z orbit normal) and ``vx, vy, vz`` (its Hill-frame
+        derivative [m/s]); inputs ``F_x, F_y, F_z`` (force in {H} [N]).
+
+    References
+    ----------
+    Clohessy-Wiltshire: ``x'' = 3n^2 x + 2n y' + F_x/m``,
+    ``y'' = -2n x' + F_y/m``, ``z'' = -n^2 z + F_z/m``; see docs/conventions.md.
     """
     A = np.zeros((6, 6))
     A[:3, 3:] = np.eye(3)
     A[3, 0], A[5, 2] = 3.0 * n * n, -n * n
     A[3, 4], A[4, 3] = 2.0 * n, -2.0 * n
     B = np.vstack([np.zeros((3, 3)), np.eye(3) / m])
-    return control.ss(A, B, np.eye(6), np.zeros((6, 3)), name="cw",
-                      states=[f"r{i}" for i in "xyz"] + [f"v{i}" for i in "xyz"], inputs=["Fx", "Fy", "Fz"])
+    return control.ss(A, B, np.eye(6), np.zeros((6, 3)), name="cw", states=list(CW_STATES),
+                      inputs=list(CW_INPUTS), outputs=list(CW_STATES))
 
 
 def attitude_model(I_C) -> control.StateSpace:
@@ -69,12 +85,24 @@ def attitude_model(I_C) -> control.StateSpace:
 
     ``phi`` is the rotation vector of the chaser away from its reference
     [rad]; gyroscopic coupling is second order about rest and left out.
+
+    Parameters
+    ----------
+    I_C : (3,) array_like
+        Principal moments of inertia [kg m^2].
+
+    Returns
+    -------
+    control.StateSpace
+        ``"attitude"``: states and outputs ``phi_x, phi_y, phi_z`` [rad] and
+        ``omega_x, omega_y, omega_z`` [rad/s]; inputs ``T_x, T_y, T_z`` [N m].
     """
     I_C = np.asarray(I_C, dtype=float)
     A = np.zeros((6, 6))
     A[:3, 3:] = np.eye(3)
     B = np.vstack([np.zeros((3, 3)), np.diag(1.0 / I_C)])
-    return control.ss(A, B, np.eye(6), np.zeros((6, 3)), name="attitude")
+    return control.ss(A, B, np.eye(6), np.zeros((6, 3)), name="attitude", states=list(ATT_STATES),
+                      inputs=list(ATT_INPUTS), outputs=list(ATT_STATES))
 
 
 def position_gain(params: dict, n: float = 0.0) -> np.ndarray:
@@ -99,20 +127,132 @@ def attitude_gain(params: dict) -> np.ndarray:
     return np.hstack([np.diag(c * params["k_a1"] / 2.0), np.diag(c)])
 
 
-def closed_loop(plant: control.StateSpace, K: np.ndarray) -> control.StateSpace:
-    """``x' = (A - B K) x`` with full-state output."""
-    return control.feedback(plant, control.ss(np.zeros((0, 0)), np.zeros((0, 6)), np.zeros((3, 0)), K))
+def closed_loop(plant: control.StateSpace, K: np.ndarray, name: str | None = None) -> control.StateSpace:
+    """``x' = (A - B K) x + B u`` with full-state output, the plant's signal names.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        :func:`cw_model` or :func:`attitude_model` (full-state output).
+    K : (m, n) ndarray
+        State feedback, ``u = -K x`` [input unit per state unit].
+    name : str, optional
+        Name of the result (default ``"<plant>_cl"``).
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs: a signal added to the plant input (same names); states and
+        outputs: the plant's.
+    """
+    gain = control.ss(np.zeros((0, 0)), np.zeros((0, plant.noutputs)), np.zeros((plant.ninputs, 0)), K,
+                      inputs=plant.output_labels, outputs=plant.input_labels, name="K")
+    return control.feedback(plant, gain, name=name or f"{plant.name}_cl", inputs=plant.input_labels,
+                            outputs=plant.output_labels, states=plant.state_labels)
+
+
+@dataclass(frozen=True)
+class LoopTransfers:
+    """One loop broken at a plant input: ``L``, ``S = 1/(1+L)``, ``T = L/(1+L)``.
+
+    All three are SISO :class:`control.StateSpace` with named signals, for
+    ``control.bode_plot``, ``control.margin`` and friends. For input ``u``
+    (e.g. ``F_z``): ``L`` maps ``u`` to the feedback ``u_fb = K_u x``;
+    ``S`` maps an input disturbance ``d_u`` to ``u``; ``T`` maps ``d_u`` to
+    ``u_fb``. They stay state-space on purpose: the double poles at ``-p``
+    are ill-conditioned roots of a polynomial, so a transfer-function
+    ``minreal`` moves them by ~1e-3 1/s and cancels the wrong factors.
+    """
+
+    L: control.StateSpace
+    S: control.StateSpace
+    T: control.StateSpace
+
+
+def loop_transfers(plant: control.StateSpace, K: np.ndarray, channel: int, tag: str = "") -> LoopTransfers:
+    """``L``, ``S`` and ``T`` at input ``channel``, the other channels closed.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Full-state-output plant with named inputs.
+    K : (m, n) ndarray
+        State feedback ``u = -K x``.
+    channel : int
+        Plant input where the loop is broken (0-based).
+    tag : str
+        Middle part of the names, e.g. ``"pos"`` gives ``L_pos_z``.
+
+    Returns
+    -------
+    LoopTransfers
+        The poles of ``S`` and ``T`` are those of :func:`closed_loop`: ``A - B K``.
+    """
+    if not 0 <= channel < K.shape[0]:
+        raise ParameterError(f"channel={channel!r}: the plant has inputs 0..{K.shape[0] - 1}")
+    u = plant.input_labels[channel]
+    suffix = f"{tag}_{u.split('_')[-1]}" if tag else u
+    others = [j for j in range(K.shape[0]) if j != channel]
+    A_j = plant.A - plant.B[:, others] @ K[others]
+    L = control.ss(A_j, plant.B[:, [channel]], K[[channel]], 0.0, inputs=[u], outputs=[f"{u}_fb"],
+                   name=f"L_{suffix}")
+    # negative feedback (python-control's default sign): S = 1/(1+L), T = L/(1+L)
+    S = control.feedback(1, L, name=f"S_{suffix}", inputs=[f"d_{u}"], outputs=[u])
+    T = control.feedback(L, 1, name=f"T_{suffix}", inputs=[f"d_{u}"], outputs=[f"{u}_fb"])
+    return LoopTransfers(L, S, T)
+
+
+def _axis_index(axis: str) -> int:
+    if axis not in AXES:
+        raise ParameterError(f"axis={axis!r}: expected one of {', '.join(AXES)}")
+    return AXES.index(axis)
+
+
+def position_loop(params: dict, n: float = N_DESIGN, axis: str = "z") -> LoopTransfers:
+    """Loop, sensitivity and complementary sensitivity of eq. 6 on one {H} axis.
+
+    Parameters
+    ----------
+    params : dict
+        ControllerBlock parameters (``m_C``, ``k_p``, ``alpha_p``, ``eps_p``).
+    n : float
+        Mean motion [rad/s].
+    axis : {"x", "y", "z"}
+        Force input where the loop is broken (radial, along-track, normal).
+
+    Returns
+    -------
+    LoopTransfers
+        ``L_pos_<axis>``, ``S_pos_<axis>``, ``T_pos_<axis>`` (force in [N]).
+    """
+    return loop_transfers(cw_model(n, params["m_C"]), position_gain(params, n), _axis_index(axis), "pos")
+
+
+def attitude_loop(params: dict, axis: str = "x") -> LoopTransfers:
+    """Loop, sensitivity and complementary sensitivity of eq. 10 on one {C} axis.
+
+    Parameters
+    ----------
+    params : dict
+        ControllerBlock parameters (``I_C``, ``k_a1``, ``alpha_a``, ``eps_a``).
+    axis : {"x", "y", "z"}
+        Torque input where the loop is broken.
+
+    Returns
+    -------
+    LoopTransfers
+        ``L_att_<axis>``, ``S_att_<axis>``, ``T_att_<axis>`` (torque in [N m]).
+    """
+    return loop_transfers(attitude_model(params["I_C"]), attitude_gain(params), _axis_index(axis), "att")
 
 
 def loop_margins(plant: control.StateSpace, K: np.ndarray, channel: int) -> tuple[float, float, float]:
     """Gain margin, phase margin [deg] and crossover [rad/s] at one input.
 
-    The loop is broken at input ``channel`` with the other channels closed.
+    The loop is broken at input ``channel`` with the other channels closed
+    (``L`` of :func:`loop_transfers`).
     """
-    others = [j for j in range(K.shape[0]) if j != channel]
-    A_j = plant.A - plant.B[:, others] @ K[others]
-    L = control.ss(A_j, plant.B[:, [channel]], K[[channel]], 0.0)
-    gm, pm, _, wc = control.margin(L)
+    gm, pm, _, wc = control.margin(loop_transfers(plant, K, channel).L)
     return float(gm), float(pm), float(wc)
 
 
