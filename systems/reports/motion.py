@@ -14,6 +14,7 @@ import numpy as np
 
 from rpo.blocks.frames import angle_between, canonical
 from rpo.systems.reports.common import figure, reliable_count, save_figure, vector, write_summary
+from rpo.systems.reports.estimate import error_panels
 from rpo.systems.reports.images import grabbed_images
 
 CONVERGED_S = 20.0
@@ -76,7 +77,7 @@ def motion_report(structure, result, out_dir: Path, images: dict | None = None) 
         "real-time factor": result.real_time_factor,
     }
     write_summary(out_dir, f"motion estimation of a tumbling target ({structure.name})", summary)
-    _fig8(e, out_dir)
+    _fig8(e, s, out_dir)
     if images:
         from rpo.systems.reports.fig14 import fig14  # the estimator's stereo and ICP: only with images
 
@@ -108,19 +109,19 @@ def _stats(x: np.ndarray) -> list[float]:
     return [float(np.median(x)), float(np.percentile(x, 95)), float(np.max(x))]
 
 
-def _fig8(e, out_dir: Path) -> None:
+def _fig8(e, s: np.ndarray, out_dir: Path) -> None:
     plt = figure()
-    fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True, height_ratios=(1.4, 1, 1))
     # same sign for the plot: estimates and truth are both canonical (w >= 0)
     q_est = np.array([canonical(q) for q in e["q_est"]])
     for i, (name, c) in enumerate(zip(("x", "y", "z", "w"), ("C0", "C1", "C2", "C3"))):
         axes[0].plot(e["t"], e["q_true"][:, i], c=c, label=f"q_TC {name} true")
         axes[0].plot(e["t"], q_est[:, i], "--", c=c, label=f"{name} estimated")
-    axes[0].set_ylabel("q_TC"), axes[0].grid(True), axes[0].legend(ncol=4, fontsize=7)
-    axes[0].set_title("Fig. 8: estimated vs true relative attitude")
-    axes[1].plot(e["t"], e["att_deg"], label="attitude error [deg]")
-    axes[1].plot(e["t"], 10 * e["pos_m"], label="position error x10 [m]")
-    axes[1].set_xlabel("time [s]"), axes[1].grid(True), axes[1].legend()
+    axes[0].set_ylabel("q_TC [-]"), axes[0].grid(True), axes[0].legend(ncol=4, fontsize=7)
+    axes[0].set_title("Fig. 8: estimated vs true relative attitude, and the estimation errors")
+    # position and attitude errors on their own axes and units (no scaled curve sharing an axis)
+    error_panels(axes[2], axes[1], s, per_axis=False)
+    axes[2].set_xlabel("time [s]")
     fig.tight_layout()
     save_figure(fig, out_dir / "fig8_quaternion.png", dpi=110)
     plt.close(fig)

@@ -14,6 +14,7 @@ import numpy as np
 
 from rpo.blocks.frames import angle_between, dcm
 from rpo.systems.reports.common import figure, reliable_count, save_figure, vector, write_summary
+from rpo.systems.reports.estimate import estimate_vs_truth
 from rpo.systems.reports.images import grabbed_images
 
 SETTLE_S = 60.0  # the paper's transient; the error bounds apply after it
@@ -42,7 +43,7 @@ def errors(samples: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def proximity_report(structure, result, out_dir: Path, images: dict | None = None) -> dict:
-    """Write summary.txt/.json and fig11..fig14 PNGs into ``out_dir``; return the summary."""
+    """Write summary.txt/.json, fig11..fig13 and fig15 (fig14 with images) PNGs; return the summary."""
     s = result.samples
     e = errors(s)
     settle = SETTLE_S if e["t"][-1] > 2 * SETTLE_S else 0.0  # a short run: judge all of it
@@ -71,6 +72,8 @@ def proximity_report(structure, result, out_dir: Path, images: dict | None = Non
     _fig11(e, out_dir)
     _fig12(e, out_dir)
     _fig13(s, structure, out_dir)
+    estimate_vs_truth(s, out_dir / "fig15_estimate_vs_truth.png",
+                      "Estimate vs truth during the manoeuvre: vision estimate minus the dynamics' truth")
     if images:
         from rpo.systems.reports.fig14 import fig14  # the estimator's stereo and ICP: only with images
 
@@ -96,17 +99,51 @@ def proximity_system_report(structure, result, out_dir: Path, observers=()) -> N
 
 
 def _fig11(e, out_dir: Path) -> None:
+    """3-D path and the Y_T-Z_T side view, both at equal scale on every axis."""
     plt = figure()
-    fig = plt.figure(figsize=(6.5, 5.5))
-    ax = fig.add_subplot(projection="3d")
+    fig = plt.figure(figsize=(11, 5.2))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
     ax.plot(*e["r_T"].T, label="chaser (truth)")
-    ax.plot(*e["ref_T"].T, "k--", label="reference r_req_T")
+    ax.plot(*e["ref_T"].T, "k--", lw=1, label="reference r_req_T")
     ax.scatter([0], [0], [0], c="r", marker="s", s=40, label="target centre")
     ax.set_xlabel("X_T [m]"), ax.set_ylabel("Y_T [m]"), ax.set_zlabel("Z_T [m]")
-    ax.set_title("Fig. 11: 3-D position of the chaser in {T}")
-    ax.legend(loc="upper left")
+    # equal scale on a cube: a 0.2 m deviation looks like 0.2 m next to 18 m (Fig. 12 shows it enlarged)
+    _cube_limits(ax, np.vstack([e["r_T"], e["ref_T"], np.zeros((1, 3))]))
+    ax.set_aspect("equal")
+    ax.set_title("3-D, equal scale", fontsize=9)
+    ax.legend(loc="upper left", fontsize=8)
+    side = fig.add_subplot(1, 2, 2)
+    side.plot(e["r_T"][:, 1], e["r_T"][:, 2], label="chaser (truth)")
+    side.plot(e["ref_T"][:, 1], e["ref_T"][:, 2], "k--", lw=1, label="reference")
+    side.plot(0, 0, "rs", label="target centre")
+    side.set_aspect("equal", adjustable="datalim")
+    side.set_xlabel("Y_T [m]"), side.set_ylabel("Z_T [m]"), side.grid(True)
+    side.set_title("side view (Y_T, Z_T), equal scale; inset: deviation from the reference", fontsize=9)
+    _deviation_inset(side, e)
+    fig.suptitle("Fig. 11: position of the chaser in {T}", fontsize=11)
+    fig.tight_layout()
     save_figure(fig, out_dir / "fig11_path_T.png", dpi=110)
     plt.close(fig)
+
+
+def _cube_limits(ax, points: np.ndarray) -> None:
+    """The same span on the three axes of a 3-D plot, holding ``points``."""
+    lo, hi = np.nanmin(points, axis=0), np.nanmax(points, axis=0)
+    half = 0.55 * float(np.max(hi - lo))  # 10 % margin
+    for set_lim, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), 0.5 * (lo + hi)):
+        set_lim(c - half, c + half)
+
+
+def _deviation_inset(ax, e) -> None:
+    """Inset: the deviation from the reference in the Y_T-Z_T plane, in cm, equal scale."""
+    d = 100.0 * (e["r_T"] - e["ref_T"])
+    ins = ax.inset_axes((0.08, 0.45, 0.42, 0.42))
+    ins.plot(d[:, 1], d[:, 2], lw=0.8)
+    ins.plot(0, 0, "k+", ms=8)
+    ins.set_aspect("equal", adjustable="datalim")
+    ins.set_xlabel("dY_T [cm]", fontsize=7, labelpad=1), ins.set_ylabel("dZ_T [cm]", fontsize=7, labelpad=1)
+    ins.tick_params(labelsize=6)
+    ins.grid(True, lw=0.4)
 
 
 def _fig12(e, out_dir: Path) -> None:
@@ -124,20 +161,71 @@ def _fig12(e, out_dir: Path) -> None:
 
 
 def _fig13(s, structure, out_dir: Path) -> None:
+    """The target in the left image over the run: centre track and outlines, over the whole FOV."""
     from rpo.blocks.scene.rig import StereoRig
 
     rig = StereoRig(**_rig_params(structure))
-    uv, _, depth = rig.project(vector(s, "dynamics.r_CT_C"))
+    t, r_CT_C, q_TC = s["time"], vector(s, "dynamics.r_CT_C"), vector(s, "dynamics.q_TC", 4)
+    uv = rig.project(r_CT_C)[0]
     plt = figure()
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    ax.add_patch(plt.Rectangle((0, 0), rig.width, rig.height, fill=False, color="k"))
-    sc = ax.scatter(uv[:, 0], uv[:, 1], c=s["time"], s=4, cmap="viridis")
-    fig.colorbar(sc, label="time [s]")
-    ax.set_xlim(-20, rig.width + 20), ax.set_ylim(rig.height + 20, -20)
-    ax.set_xlabel("u [px]"), ax.set_ylabel("v [px]"), ax.set_aspect("equal")
-    ax.set_title("Fig. 13: target centre in the left camera's FOV")
+    fig, ax = plt.subplots(figsize=(8, 5.6))
+    ax.add_patch(plt.Rectangle((0, 0), rig.width, rig.height, fill=False, color="k", lw=2, label="FOV border"))
+    cmap, norm = plt.get_cmap("viridis"), plt.Normalize(t[0], t[-1])
+    vertices = _target_vertices(structure)
+    for i in _outline_samples(t):
+        hull = _outline(rig, vertices, r_CT_C[i], q_TC[i])
+        if hull is not None:
+            ax.fill(*hull.T, fc=cmap(norm(t[i])), ec=cmap(norm(t[i])), alpha=0.25, lw=1.2)
+    sc = ax.scatter(uv[:, 0], uv[:, 1], c=t, s=3, cmap=cmap, norm=norm, label="target centre")
+    fig.colorbar(sc, ax=ax, label="time [s]")
+    ax.set_xlim(0, rig.width), ax.set_ylim(rig.height, 0)  # image rows grow downward
+    ax.set_aspect("equal")
+    ax.set_xlabel("u [px]"), ax.set_ylabel("v [px]")
+    off = np.nanmax(np.hypot(uv[:, 0] - rig.cx, uv[:, 1] - rig.cy))
+    ax.set_title(f"Fig. 13: the target in the left camera's {rig.width}x{rig.height} px image "
+                 f"(outlines at {len(_outline_samples(t))} times)\ncentre at most {off:.1f} px from the "
+                 f"image centre; inset: centre track enlarged", fontsize=9)
+    _centre_inset(ax, uv, t, cmap, norm, rig)
+    ax.legend(loc="lower left", fontsize=8)
     save_figure(fig, out_dir / "fig13_fov.png", dpi=110)
     plt.close(fig)
+
+
+def _centre_inset(ax, uv, t, cmap, norm, rig) -> None:
+    """Inset in the top-right corner: the centre track with its own pixel scale."""
+    ins = ax.inset_axes((0.70, 0.62, 0.28, 0.35))
+    ins.scatter(uv[:, 0], uv[:, 1], c=t, s=2, cmap=cmap, norm=norm)
+    ins.plot(rig.cx, rig.cy, "k+", ms=8)
+    ins.set_aspect("equal", adjustable="datalim")
+    ins.invert_yaxis()
+    ins.set_xlabel("u [px]", fontsize=7, labelpad=1), ins.set_ylabel("v [px]", fontsize=7, labelpad=1)
+    ins.tick_params(labelsize=6)
+    ins.grid(True, lw=0.4)
+
+
+def _target_vertices(structure) -> np.ndarray:
+    """The camera's target mesh vertices in {T} [m]."""
+    from rpo.blocks.scene.target import target_from_spec
+
+    cam = structure.component("camera").params
+    return target_from_spec(str(cam.get("target", "")), float(cam.get("target_scale", 1.0))).vertices
+
+
+def _outline_samples(t: np.ndarray, n: int = 6) -> np.ndarray:
+    """Indices of ``n`` samples evenly spread over the run."""
+    return np.unique(np.searchsorted(t, np.linspace(t[0], t[-1], n)).clip(0, len(t) - 1))
+
+
+def _outline(rig, vertices_T: np.ndarray, r_CT_C: np.ndarray, q_TC: np.ndarray) -> np.ndarray | None:
+    """Convex outline [px] of the target in the left image (None when behind the camera)."""
+    from scipy.spatial import ConvexHull
+
+    points_C = r_CT_C + vertices_T @ dcm(q_TC)  # p_C = r_CT_C + D_CT X_T, D_CT = D_TC^T
+    uv = rig.project(points_C)[0]
+    uv = uv[np.isfinite(uv).all(axis=1)]
+    if len(uv) < 3:
+        return None
+    return uv[ConvexHull(uv).vertices]
 
 
 def _rig_params(structure) -> dict:
