@@ -40,3 +40,7 @@ class FmuFileError(SystemStructureError):
 
 class OutputError(RpoError, RuntimeError):
     """An output folder or file cannot be used: in use by another run, a link, a full disk."""
+
+
+class OperatingPointError(SystemStructureError):
+    """A linearisation lacks a parameter that fixes its operating point (all missing names listed)."""
