@@ -1,4 +1,4 @@
-"""Summary and the paper's figures (Fig. 11-14) for the closed-loop manoeuvre.
+"""Summary and the paper's figures (Fig. 11-14, and fig15 estimate vs truth) for the closed-loop manoeuvre.
 
 Everything here is computed from the recorded results (truth from the
 dynamics FMU, guidance reference and θ_LOS from the controller, estimates
@@ -16,15 +16,9 @@ from rpo.blocks.frames import angle_between, dcm
 from rpo.systems.reports.common import figure, reliable_count, save_figure, vector, write_summary
 from rpo.systems.reports.estimate import estimate_vs_truth
 from rpo.systems.reports.images import grabbed_images
+from rpo.systems.reports.relative import SETTLE_S, chaser_in_T
 
-SETTLE_S = 60.0  # the paper's transient; the error bounds apply after it
-
-
-def chaser_in_T(samples: np.ndarray, prefix: str = "dynamics") -> np.ndarray:
-    """True chaser position relative to the target in {T}: r_TC_T = -D_TC r_CT_C."""
-    r_CT_C = vector(samples, f"{prefix}.r_CT_C")
-    q_TC = vector(samples, f"{prefix}.q_TC", 4)
-    return np.array([-dcm(q) @ r for q, r in zip(q_TC, r_CT_C)])
+__all__ = ["SETTLE_S", "chaser_in_T", "errors", "proximity_report", "proximity_system_report"]
 
 
 def errors(samples: np.ndarray) -> dict[str, np.ndarray]:
@@ -51,24 +45,30 @@ def proximity_report(structure, result, out_dir: Path, images: dict | None = Non
     err = e["pos_err_T"][after]
     n_img = int(s["estimator.images_processed"][-1])
     reliable = reliable_count(s)
-    summary = {
-        "simulated [s]": float(e["t"][-1]),
-        f"position error after {settle:.0f} s, max |X_T|,|Y_T|,|Z_T| [m]": np.abs(err).max(axis=0).tolist(),
-        f"position error after {settle:.0f} s, RMS X_T,Y_T,Z_T [m]": np.sqrt((err ** 2).mean(axis=0)).tolist(),
-        f"max |position error| after {settle:.0f} s [m]": float(np.linalg.norm(err, axis=1).max()),
-        "theta_LOS max over the run [deg]": float(np.nanmax(e["theta_LOS_deg"])),
-        f"theta_LOS max after {settle:.0f} s [deg]": float(np.nanmax(e["theta_LOS_deg"][after])),
-        f"estimation error |r_CT_C| after {settle:.0f} s, median / max [m]":
-            [float(np.nanmedian(e["est_pos_err"][after])), float(np.nanmax(e["est_pos_err"][after]))],
-        f"estimation error attitude after {settle:.0f} s, median / max [deg]":
-            [float(np.nanmedian(e["est_att_err_deg"][after])), float(np.nanmax(e["est_att_err_deg"][after]))],
-        "images processed": n_img,
-        "measurements reliable / unreliable": [reliable, max(n_img - reliable, 0)],
-        "wall time [s]": result.wall_time,
-        "real-time factor": result.real_time_factor,
-        "cpu time per FMU [s]": {k: round(v, 3) for k, v in result.cpu_time.items()},
+    a = f"after {settle:.0f} s"  # the keys stay fixed; judged_after says from when
+    est_pos, est_att = e["est_pos_err"][after], e["est_att_err_deg"][after]
+    rows = {  # key -> (the label of summary.txt, value); units in SUMMARY_UNITS
+        "simulated_time": ("simulated [s]", float(e["t"][-1])),
+        "judged_after": ("errors judged after [s]", settle),
+        "position_error_max_abs_T": (f"position error {a}, max |X_T|,|Y_T|,|Z_T| [m]",
+                                     np.abs(err).max(axis=0).tolist()),
+        "position_error_rms_T": (f"position error {a}, RMS X_T,Y_T,Z_T [m]",
+                                 np.sqrt((err ** 2).mean(axis=0)).tolist()),
+        "position_error_norm_max": (f"max |position error| {a} [m]", float(np.linalg.norm(err, axis=1).max())),
+        "theta_los_max": ("theta_LOS max over the run [deg]", float(np.nanmax(e["theta_LOS_deg"]))),
+        "theta_los_max_after": (f"theta_LOS max {a} [deg]", float(np.nanmax(e["theta_LOS_deg"][after]))),
+        "est_position_error_median": (f"estimation error |r_CT_C| {a}, median [m]", float(np.nanmedian(est_pos))),
+        "est_position_error_max": (f"estimation error |r_CT_C| {a}, max [m]", float(np.nanmax(est_pos))),
+        "est_attitude_error_median": (f"estimation error attitude {a}, median [deg]", float(np.nanmedian(est_att))),
+        "est_attitude_error_max": (f"estimation error attitude {a}, max [deg]", float(np.nanmax(est_att))),
+        "images_processed": ("images processed", n_img),
+        "measurements_reliable": ("measurements reliable", reliable),
+        "measurements_unreliable": ("measurements unreliable", max(n_img - reliable, 0)),
+        "wall_time": ("wall time [s]", result.wall_time),
+        "real_time_factor": ("real-time factor", result.real_time_factor),
+        "cpu_time_per_fmu": ("cpu time per FMU [s]", {k: round(v, 3) for k, v in result.cpu_time.items()}),
     }
-    write_summary(out_dir, "closed-loop proximity manoeuvre (paper section 3.3)", summary)
+    summary = write_summary(out_dir, "closed-loop proximity manoeuvre (paper section 3.3)", rows)["values"]
     _fig11(e, out_dir)
     _fig12(e, out_dir)
     _fig13(s, structure, out_dir)

@@ -17,6 +17,7 @@ from rpo.systems.reports.free_drift import free_drift_report
 from rpo.systems.reports.images import image_grabbers
 from rpo.systems.reports.motion import motion_estimation_report
 from rpo.systems.reports.proximity import proximity_system_report
+from rpo.systems.reports.truth_loop import truth_loop_report
 
 
 def no_observers(structure) -> list:
@@ -47,6 +48,7 @@ REPORTS: dict[str, Report] = {
     "motion_estimation": Report(motion_estimation_report, image_grabbers),
     "motion_estimation_long": Report(motion_estimation_report, image_grabbers),
     "free_drift": Report(free_drift_report),
+    "truth_loop": Report(truth_loop_report),
 }
 
 
