@@ -53,3 +53,15 @@ def test_read_results_reads_the_csv_back(shipped, tmp_path):
     assert "read 201 rows" in out
     again = example("read_results.py", "--csv", str(tmp_path / "results.csv"))
     assert out.splitlines()[1:] == again.splitlines()  # the same table from the file alone
+
+
+def test_design_gains_predicts_the_flown_settling(shipped):
+    shipped("truth_loop")
+    out = example("design_gains.py", "--settling-pos", "30", "--settling-att", "10", "--stop-time", "60")
+    assert "k_p=0.1," in out and "k_a1=0.6," in out  # p = 5.834/30 s -> 0.2 1/s, k_p = p/2; 10 s -> k_a1 = 0.6
+    rows = {m.group(1): [float(v) for v in m.group(2).split()]
+            for m in re.finditer(r"^(position z|attitude x)\s+(.+)$", out, re.M)}
+    assert set(rows) == {"position z", "attitude x"}
+    for required, predicted, simulated, pm, *_ in rows.values():
+        assert simulated == pytest.approx(predicted, rel=0.2)  # the boundary layer's 0.5 m step starts at ~70 % gain
+        assert simulated <= required and pm > 60.0
