@@ -171,6 +171,11 @@ class BlockSpec:
             seen.add(port.name)
             self._index[port.name] = port
 
+    @cached_property
+    def real_outputs(self) -> tuple[str, ...]:
+        """Names of the ``real`` output ports: those checked to be finite."""
+        return tuple(p.name for p in self.outputs if p.kind == "real")
+
     def port(self, name: str) -> Port:
         """Look a port or parameter up by name."""
         try:
@@ -295,13 +300,29 @@ def check_outputs(spec: BlockSpec, y: Mapping[str, Any], t: float, t_start: floa
     StateError
         Naming the block, the first non-finite port with its value, the others and the time.
     """
-    bad = [p.name for p in spec.outputs if p.kind == "real" and p.name in y and not _finite(y[p.name])]
-    if not bad:
+    if _all_finite(spec.real_outputs, y):
         return
+    bad = [name for name in spec.real_outputs if name in y and not _finite(y[name])]
     when = f"t={t:.6g} s" + (" (initial outputs)" if t_start is None else f", the end of the step from t={t_start:.6g} s")
     value = np.atleast_1d(np.asarray(y[bad[0]], dtype=float)).tolist()
     also = f" (also not finite: {', '.join(bad[1:])})" if len(bad) > 1 else ""
     raise StateError(f"block {spec.name}: output {bad[0]} not finite at {when}: {value}{also}")
+
+
+def _all_finite(names: tuple[str, ...], y: Mapping[str, Any]) -> bool:
+    # the hot path (every step of every block): one concatenation and one sum instead
+    # of a numpy call per port; NaN and inf propagate into the sum, and an overflow
+    # of the sum itself (values near 1e308) falls through to the exact check per port
+    arrays = []
+    for name in names:
+        value = y.get(name)
+        if type(value) is np.ndarray:
+            arrays.append(value)
+        elif value is not None and not _finite(value):
+            return False
+    if not arrays or math.isfinite(np.concatenate(arrays, axis=None).sum()):
+        return True
+    return all(_finite(v) for v in arrays)
 
 
 def _finite(value: Any) -> bool:
