@@ -16,6 +16,11 @@ double pole at ``-p`` (critical damping, no overshoot into the target):
 ``alpha_a max(I)`` are at most 85 % of the thruster force and wheel torque,
 the rest is left for the feedforward and the other axes.
 
+Every model has named signals (``x, y, z, vx, vy, vz`` and ``F_x`` ... for
+CW; ``phi_x`` ..., ``omega_x`` ..., ``T_x`` ... for attitude);
+:func:`position_loop` and :func:`attitude_loop` give each loop's ``L``,
+``S = 1/(1+L)`` and ``T = L/(1+L)`` for Bode plots.
+
 The nonlinear checks against the dynamics block are in ``design_sim.py``
 (which imports this module, never the other way round); run
 ``python -m rpo.blocks.controller.design_example`` for the worked example.

@@ -3,7 +3,8 @@
 ``python -m rpo.blocks.controller.design_example`` prints the scenario's
 gains, poles, margins and settling times (linear design from ``design.py``,
 simulated with the dynamics block by ``design_sim.py``) and writes
-``docs/img/control_design_step.png``. It sits above both modules so that
+``docs/img/control_design_step.png`` (step responses) and
+``docs/img/control_design_loops.png`` (``|L|``, ``|S|``, ``|T|``). It sits above both modules so that
 neither imports the other back. See docs/control-design.md.
 """
 
@@ -14,7 +15,7 @@ from pathlib import Path
 import control
 import numpy as np
 
-from rpo.blocks.controller.design import N_DESIGN, analyse, worked_example
+from rpo.blocks.controller.design import N_DESIGN, analyse, attitude_loop, position_loop, worked_example
 from rpo.blocks.controller.design_sim import simulate_offset
 
 DEFAULT_PNG = Path(__file__).resolve().parents[2] / "docs" / "img" / "control_design_step.png"
@@ -54,7 +55,9 @@ def main(out_png: Path | None = None) -> dict:
     print(f"attitude 2% settling: linear {res['att_settling_s']:.1f} s, simulated {sim_a['settling_s']:.1f} s")
     out_png = Path(out_png or DEFAULT_PNG)
     plot_steps(res, sim_p, sim_a, out_png)
-    print("wrote", out_png)
+    loops_png = out_png.with_name(out_png.stem.replace("_step", "") + "_loops.png")
+    plot_loops(params, n, loops_png)
+    print("wrote", out_png, loops_png)
     return params
 
 
@@ -90,6 +93,42 @@ def plot_steps(res: dict, sim_p: dict, sim_a: dict, out_png: Path) -> None:
     for a in ax:
         a.grid(True)
         a.legend()
+    fig.tight_layout()
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_png, dpi=110)
+    plt.close(fig)
+
+
+def plot_loops(params: dict, n: float, out_png: Path) -> None:
+    """``|L|``, ``|S|`` and ``|T|`` of the position (Z) and attitude (X) loops, as a PNG.
+
+    Parameters
+    ----------
+    params : dict
+        ControllerBlock parameters.
+    n : float
+        Mean motion [rad/s].
+    out_png : Path
+        The file written.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    w = np.logspace(-4, 1, 500)  # [rad/s]: below the orbit rate to well above the attitude crossover
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
+    for a, tf, title in ((ax[0], position_loop(params, n, "z"), "position loop, F_z (orbit normal)"),
+                         (ax[1], attitude_loop(params, "x"), "attitude loop, T_x")):
+        for sys, style in ((tf.L, "-"), (tf.S, "--"), (tf.T, ":")):
+            a.semilogx(w, 20 * np.log10(np.abs(sys(1j * w))), style, label=sys.name)
+        wc = control.margin(tf.L)[3]
+        a.axvline(wc, color="grey", lw=0.8)
+        a.text(wc * 1.15, 40, f"crossover\n{wc:.3g} rad/s", fontsize=8)
+        a.set(xlabel="frequency [rad/s]", title=title, ylim=(-60, 80))
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(loc="lower left")
+    ax[0].set_ylabel("magnitude [dB]")
     fig.tight_layout()
     out_png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_png, dpi=110)
