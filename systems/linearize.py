@@ -148,7 +148,8 @@ def check_operating_point(fmu: str | Path, params: dict, point: OperatingPoint) 
                                   f"linearize {fmu.name}")
 
 
-def linearize_fmu(fmu: str | Path, params: dict, point: OperatingPoint = STATION_KEEPING) -> tuple[np.ndarray, np.ndarray]:
+def linearize_fmu(fmu: str | Path, params: dict,
+                  point: OperatingPoint = STATION_KEEPING) -> tuple[np.ndarray, np.ndarray]:
     """Discrete map of ``fmu`` about ``point.x0`` with zero inputs.
 
     Parameters

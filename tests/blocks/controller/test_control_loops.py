@@ -19,7 +19,8 @@ def cw_stm(n: float, t: float) -> dict:
     s, c = np.sin(n * t), np.cos(n * t)
     return {
         ("x", "x"): 4 - 3 * c, ("x", "vx"): s / n, ("x", "vy"): 2 * (1 - c) / n,
-        ("y", "x"): 6 * (s - n * t), ("y", "y"): 1.0, ("y", "vx"): -2 * (1 - c) / n, ("y", "vy"): (4 * s - 3 * n * t) / n,
+        ("y", "x"): 6 * (s - n * t), ("y", "y"): 1.0, ("y", "vx"): -2 * (1 - c) / n,
+        ("y", "vy"): (4 * s - 3 * n * t) / n,
         ("z", "z"): c, ("z", "vz"): s / n,
         ("vx", "x"): 3 * n * s, ("vx", "vx"): c, ("vx", "vy"): 2 * s,
         ("vy", "x"): -6 * n * (1 - c), ("vy", "vx"): -2 * s, ("vy", "vy"): 4 * c - 3,
