@@ -62,7 +62,8 @@ def fly(params: dict, stop_time: float) -> dict:
                          report=False)
         t, err = result.time, result.column(name)
         settled = abs(err[-1]) <= 0.02 * abs(err[0])
-        out[loop] = {"settling_s": design.settling_time(t, err) if settled else float("nan"), "wall_s": result.wall_time}
+        settling = design.settling_time(t, err) if settled else float("nan")
+        out[loop] = {"settling_s": settling, "wall_s": result.wall_time}
     return out
 
 
