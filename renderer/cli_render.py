@@ -59,6 +59,8 @@ def run(args: argparse.Namespace) -> int:
     from rpo.renderer.lighting import Sensor
     from rpo.renderer.render import Renderer
 
+    if args.time is not None and args.results is None:  # it would quietly render the default pose
+        raise RpoError(f"rpo render: --time {args.time:g} needs --results CSV (the run to take the pose from)")
     if args.results is not None:
         args.r_CT_C, args.q_TC, args.sun_C = pose_from_results(args.results, args.time)
     rig = StereoRig(args.width, args.height, args.hfov_deg, args.baseline)

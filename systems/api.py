@@ -4,7 +4,7 @@ Re-exported lazily by the root package, so ``import rpo`` stays cheap::
 
     import rpo
     result = rpo.run("truth_loop", stop_time=200.0, set={"controller.k_p": 0.08})
-    result.summary["wall time [s]"], result.samples["dynamics.r_TC_H[2]"][-1]
+    result.summary["wall_time"], result.summary_units["wall_time"], result.samples["dynamics.r_TC_H[2]"][-1]
 
 Everything the command line does goes through the same master
 (:func:`rpo.systems.master.run.simulate_system`) with one
@@ -43,6 +43,10 @@ class MissingDependencyError(RpoError, ImportError):
     """An optional package a call needs is not installed."""
 
 
+class UnknownFmuError(RpoError, ValueError):
+    """A name given to :func:`build_fmus` matches none of the project's FMUs."""
+
+
 @dataclass(frozen=True)
 class Result:
     """What :func:`run` gives back.
@@ -58,8 +62,9 @@ class Result:
         from ``results.csv`` on first use (an ``OutputError`` if another run
         has replaced the file since).
     summary : dict
-        The scenario report's summary (``summary.json``) where the system has
-        a report, else simulated time, wall time and real-time factor.
+        The scenario report's summary values by snake_case key
+        (``summary.json``'s ``values``) where the system has a report, else
+        ``simulated_time``, ``wall_time`` and ``real_time_factor``.
     csv_path : Path or None
         ``results.csv`` when ``out`` was given.
     out_dir : Path or None
@@ -70,6 +75,8 @@ class Result:
         Simulated time [s].
     steps : dict
         Steps taken per component.
+    summary_units : dict
+        Unit of each ``summary`` value (``"m"``, ``"deg"``, ``"1"``).
     """
 
     system: str
@@ -81,6 +88,7 @@ class Result:
     wall_time: float = 0.0
     sim_time: float = 0.0
     steps: dict = field(default_factory=dict)
+    summary_units: dict = field(default_factory=dict)
 
     @property
     def samples(self) -> np.ndarray:
@@ -214,8 +222,9 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
         Parameter values by ``"component.variable"``; a sequence value sets a
         vector's elements (``{"dynamics.r_TC_H0": [0, 18, 0]}``) [SI units].
     out : str or Path, optional
-        Folder for ``results.csv`` (streamed), ``summary.txt``/``.json`` and
-        the report's figures; default: nothing written to disk.
+        Folder for ``run.json`` (what was run, for ``rpo run --again``),
+        ``results.csv`` (streamed), ``summary.txt``/``.json`` and the
+        report's figures; default: nothing written to disk.
     observers : iterable of Observer
         Extra observers of the run (they only watch).
     **options
@@ -252,13 +261,33 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
     run_options = RunOptions(stop_time=stop_time, out_dir=out_dir, observers=(*watchers, *observers), **options)
     # the folder is held over the run and its report: no other run replaces results.csv meanwhile
     with claim(out_dir) if out_dir is not None else contextlib.nullcontext():
+        if out_dir is not None:
+            _record_run(system, structure, set or {}, fmu_dir, run_options)
         raw = simulate_system(structure, run_options)
-        summary = {"simulated [s]": raw.sim_time, "wall time [s]": raw.wall_time,
-                   "real-time factor": raw.real_time_factor}
+        summary = {"values": {"simulated_time": raw.sim_time, "wall_time": raw.wall_time,
+                              "real_time_factor": raw.real_time_factor},
+                   "units": {"simulated_time": "s", "wall_time": "s", "real_time_factor": "1"}}
         if report is not None:
             summary = _write_report(report, structure, raw, out_dir, watchers)
-    return Result(structure.name, lambda: raw.samples, summary, raw.csv_path, out_dir, raw.wall_time,
-                  raw.sim_time, dict(raw.steps))
+    return Result(structure.name, lambda: raw.samples, summary.get("values", {}), raw.csv_path, out_dir,
+                  raw.wall_time, raw.sim_time, dict(raw.steps), summary.get("units", {}))
+
+
+def _record_run(system, structure: SystemStructure, values: Mapping[str, Any], fmu_dir, options: RunOptions) -> None:
+    """``run.json`` of an API run (the same record as ``rpo run`` writes)."""
+    from rpo.systems import provenance
+
+    drops, blackouts, other = provenance.faults_of(options.manipulators)
+    built = isinstance(system, SystemStructure)  # no file to repeat it from
+    request = provenance.RunRequest(
+        system=structure.name if built else str(system),
+        system_file=None if built else str(_system_path(system).resolve()),
+        set_values={k: np.asarray(v).tolist() for k, v in values.items()},  # numpy values as plain JSON
+        drops=drops, blackouts=blackouts, seed=drops[0]["seed"] if drops else 0, stop_time=options.stop_time,
+        output_interval=options.output_interval, algorithm=options.algorithm,
+        output_variables=list(options.record) if options.record is not None else None,
+        fmu_dir=str(Path(fmu_dir).resolve()) if fmu_dir is not None else None)
+    provenance.write_run_json(options.out_dir, request, structure, unrepeatable=other)
 
 
 # RunOptions fields a caller may pass through run(**options); run() sets the others itself
@@ -284,7 +313,7 @@ def _write_report(report, structure: SystemStructure, raw, out_dir: Path | None,
             raise ReportError(f"{structure.name}: the report failed ({type(exc).__name__}: {exc}); "
                               f"results in {raw.csv_path or 'memory only'}") from exc
         path = folder / "summary.json"
-        return json.loads(path.read_text()) if path.is_file() else {}
+        return json.loads(path.read_text()) if path.is_file() else {}  # {"values": ..., "units": ...}
 
 
 def _apply(structure: SystemStructure, values: Mapping[str, Any]) -> None:
@@ -309,10 +338,22 @@ def build_fmus(out: str | Path | None = None, names: Iterable[str] | None = None
     -------
     list of Path
         The ``.fmu`` files written.
-    """
-    from rpo.fmus.build import build_all
 
-    return build_all(_fmu_dir(out), list(names) if names else None)
+    Raises
+    ------
+    UnknownFmuError
+        A name matches no FMU script (nothing is built).
+    """
+    from rpo.fmus.build import build_all, fmu_scripts
+
+    names = list(names) if names else None
+    stems = [s.stem for s in fmu_scripts()]
+    known = [s.removeprefix("rpo_").removesuffix("_fmu") for s in stems]
+    unknown = [n for n in names or () if not any(n in stem for stem in stems)]  # as build_all selects
+    if unknown:  # before anything is built: "rpo build NoSuch" used to build nothing and succeed
+        raise UnknownFmuError(f"rpo build: no FMU named {', '.join(map(repr, unknown))} "
+                              f"(the FMUs: {', '.join(known)})")
+    return build_all(_fmu_dir(out), names)
 
 
 def export(system: str | Path | SystemStructure, out: str | Path,

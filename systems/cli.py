@@ -7,6 +7,8 @@ stderr and exit status 2, with the results written so far left on disk.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import os
 import sys
 import time
@@ -26,14 +28,20 @@ DEFAULT_SYSTEMS = ("proximity", "motion_estimation", "free_drift")
 
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
+    argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
     args = parser.parse_args(argv)
     if not hasattr(args, "func"):
         parser.print_help()
         return 1
+    args.argv, args.quiet = ["rpo", *argv], getattr(args, "quiet", False)  # run.json records the line
+    if args.quiet and hasattr(args, "no_progress"):
+        args.no_progress = True
     from rpo.systems.master.interrupts import Terminated, orderly_stop
 
+    # --quiet: the commands' output (paths, summaries) is dropped; errors still reach stderr
+    silence = contextlib.redirect_stdout(io.StringIO()) if args.quiet else contextlib.nullcontext()
     try:
-        with orderly_stop():  # SIGTERM unwinds like Ctrl-C: temporary folders removed, rows whole
+        with silence, orderly_stop():  # SIGTERM unwinds like Ctrl-C: temporary folders removed, rows whole
             return args.func(args) or 0
     except RpoError as exc:
         print(f"rpo: error: {exc}", file=sys.stderr)
@@ -54,7 +62,11 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
+    from rpo import __version__
+
     parser = _Parser(prog="rpo", description="rpo-cosim: vision-based proximity operations co-simulation")
+    parser.add_argument("--version", action="version", version=f"rpo-cosim {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
     sub = parser.add_subparsers(metavar="COMMAND")
 
     p = sub.add_parser("build", help="build the FMUs (build/fmus/ in a checkout, else the user cache)")
@@ -72,13 +84,19 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="COMP.VAR=VALUE",
                    help="set a parameter; vectors as comma lists (dynamics.r_TC_H0=0,18,0)")
     p.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
-    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    p.add_argument("--output-variables", nargs="+", default=None, metavar="PATTERN",
+                   help="record only these comp.var names or fnmatch patterns ('dynamics.r_TC_H*' "
+                        "'controller.*'; [ is literal); default every output")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default=None,
+                   help="order within a tick (default gauss-seidel)")
     p.add_argument("--drop", action="append", default=[], metavar="COMP=FRACTION",
                    help="drop that fraction of a component's outputs at random, e.g. camera=0.2")
     p.add_argument("--blackout", action="append", default=[], metavar="COMP=START:STOP",
                    help="drop a component's outputs from steps starting in [START, STOP) s, e.g. camera=300:330")
-    p.add_argument("--seed", type=int, default=0, help="seed of --drop")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--seed", type=int, default=None, help="seed of --drop (default 0)")
+    p.add_argument("--again", type=Path, default=None, metavar="RUN_JSON",
+                   help="repeat the run an out/<x>/run.json records (into its folder, or --out)")
+    p.add_argument("--no-progress", action="store_true", help="no progress (a bar on a terminal, else lines)")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("export", help="write a self-contained .ssp (FMUs inside) that libcosim also runs")
@@ -101,7 +119,18 @@ def _parser() -> argparse.ArgumentParser:
         pass
     else:
         add_render(sub)
+    for command in sub.choices.values():  # also after the command: rpo run --quiet
+        command.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help=QUIET_HELP)
     return parser
+
+
+QUIET_HELP = "no progress and no information lines (errors still one line on stderr)"
+
+
+def _info(args, message: str) -> None:
+    """An information line on stderr, unless --quiet."""
+    if not getattr(args, "quiet", False):
+        print(message, file=sys.stderr)
 
 
 # -- build ---------------------------------------------------------------------
@@ -133,28 +162,35 @@ def _cmd_export(args) -> int:
 
 # -- run -----------------------------------------------------------------------
 def _cmd_run(args) -> int:
+    from rpo.systems import provenance
+    from rpo.systems.api import _apply, load_system
+    from rpo.systems.api import scenario_report as report_for
     from rpo.systems.master.options import RunOptions
     from rpo.systems.master.run import simulate_system
-    from rpo.systems.api import scenario_report as report_for
-    from rpo.systems.api import load_system
     from rpo.systems.outputs import claim
 
-    path = args.system or _default_system()
-    structure = load_system(path, fmu_dir=args.fmu_dir)  # builds missing or stale FMUs
-    for item in args.sets:
+    request = _again(args) if args.again is not None else _request(args)
+    structure = load_system(request.system_file, fmu_dir=request.fmu_dir)  # builds missing or stale FMUs
+    for item in request.set:
         _apply_set(structure, item)
-    out = args.out or (Path("out") / Path(path).stem)
+    _apply(structure, request.set_values)  # a run.json written by rpo.run(set=...)
+    out = args.out or (args.again.parent if args.again is not None else Path("out") / Path(request.system).stem)
     report = report_for(structure.name)
+    if report is not None and request.output_variables is not None:  # the report reads columns left out
+        _info(args, f"rpo: --output-variables: no {structure.name} summary or figures (they need every output)")
+        report = None
     watchers = report.observers(structure) if report else []
-    print(f"rpo: running {path} -> {out}/", file=sys.stderr)
+    _info(args, f"rpo: running {request.system} -> {out}/")
     t0 = time.perf_counter()
-    options = RunOptions(stop_time=args.stop_time, output_interval=args.output_interval,
-                         algorithm=args.algorithm, out_dir=out, progress=not args.no_progress,
-                         observers=tuple(watchers), manipulators=tuple(_faults(args)))
+    options = RunOptions(stop_time=request.stop_time, output_interval=request.output_interval,
+                         record=request.output_variables, algorithm=request.algorithm, out_dir=out,
+                         progress=not args.no_progress, observers=tuple(watchers),
+                         manipulators=tuple(provenance.manipulators_of(request)))
     with claim(out):  # held over the run and its report: a second run into it is refused
+        provenance.write_run_json(out, request, structure, args.argv)
         result = simulate_system(structure, options)
-        print(f"rpo: {result.sim_time:.1f} s simulated in {time.perf_counter() - t0:.2f} s "
-              f"({result.real_time_factor:.1f}x real time); results in {result.csv_path}")
+        _info(args, f"rpo: {result.sim_time:.1f} s simulated in {time.perf_counter() - t0:.2f} s "
+                    f"({result.real_time_factor:.1f}x real time); results in {result.csv_path}")
         if report is not None:
             try:
                 report.write(structure, result, out, watchers)
@@ -162,8 +198,44 @@ def _cmd_run(args) -> int:
                 print(f"rpo: error: the {structure.name} report failed ({type(exc).__name__}: {exc}); "
                       f"the results are in {result.csv_path}", file=sys.stderr)
                 return 1
-            print(f"rpo: summary and figures in {out}/")
+            _info(args, f"rpo: summary and figures in {out}/")
     return 0
+
+
+def _request(args):
+    """The run the command line asks for, as run.json records it."""
+    from rpo.systems.api import _system_path
+    from rpo.systems.provenance import RunRequest, manipulators_of
+
+    system = args.system or _default_system()
+    seed = 0 if args.seed is None else args.seed
+    drops, blackouts = _faults(args, seed)
+    request = RunRequest(system=str(system), system_file=str(_system_path(system).resolve()), set=tuple(args.sets),
+                         drops=drops, blackouts=blackouts, seed=seed, stop_time=args.stop_time,
+                         output_interval=args.output_interval, algorithm=args.algorithm or "gauss-seidel",
+                         output_variables=args.output_variables,
+                         fmu_dir=str(args.fmu_dir.resolve()) if args.fmu_dir else None)
+    manipulators_of(request)  # a fraction outside [0, 1] or an empty window: refused before loading
+    return request
+
+
+def _again(args):
+    """The run a run.json records; options that would change it are refused."""
+    from dataclasses import replace
+
+    from rpo.systems.errors import SystemStructureError
+    from rpo.systems.provenance import read_request
+
+    given = [name for name, value in (("SYSTEM", args.system), ("--set", args.sets), ("--drop", args.drop),
+                                      ("--blackout", args.blackout), ("--seed", args.seed),
+                                      ("--stop-time", args.stop_time), ("--output-interval", args.output_interval),
+                                      ("--algorithm", args.algorithm), ("--output-variables", args.output_variables))
+             if value not in (None, [])]
+    if given:
+        raise SystemStructureError(f"--again repeats {args.again} as recorded; drop {', '.join(given)}",
+                                   "command line")
+    request = read_request(args.again)
+    return replace(request, fmu_dir=str(args.fmu_dir.resolve())) if args.fmu_dir else request
 
 
 def _default_system() -> Path:
@@ -173,22 +245,22 @@ def _default_system() -> Path:
     return Path(next(n for n in DEFAULT_SYSTEMS if n in shipped))
 
 
-def _faults(args) -> list:
+def _faults(args, seed: int) -> tuple[list[dict], list[dict]]:
+    """--drop and --blackout as run.json records them."""
     from rpo.systems.errors import SystemStructureError
-    from rpo.systems.master.manipulators import Blackout, RandomDrops
 
-    faults = []
+    drops, blackouts = [], []
     try:
         for item in args.drop:
             comp, _, fraction = item.partition("=")
-            faults.append(RandomDrops(comp, float(fraction), seed=args.seed))
+            drops.append({"component": comp, "fraction": float(fraction), "seed": seed})
         for item in args.blackout:
             comp, _, window = item.partition("=")
             start, _, stop = window.partition(":")
-            faults.append(Blackout(comp, float(start), float(stop)))
+            blackouts.append({"component": comp, "start": float(start), "stop": float(stop)})
     except ValueError as exc:
         raise SystemStructureError(f"bad fault option: {exc}", "command line") from None
-    return faults
+    return drops, blackouts
 
 
 def _apply_set(structure, item: str) -> None:

@@ -154,6 +154,7 @@ def _units(system: str, text: str, dispersed: list[str]) -> dict[str, str]:
         from fmpy import read_model_description
 
         from rpo.systems.api import load_system
+        from rpo.systems.reports.common import SUMMARY_UNITS
 
         structure = load_system(system, build=False)
         described = {}
@@ -169,9 +170,8 @@ def _units(system: str, text: str, dispersed: list[str]) -> dict[str, str]:
     for m in metrics:
         if m.column is not None:
             units[m.name] = described.get(m.column, described.get(m.column + "[1]", ""))
-        elif m.summary:
-            found = re.search(r"\[([^\]]+)\]\s*$", m.summary)
-            units[m.name] = found[1] if found else ""
+        elif m.summary:  # the reports' summary keys carry their units in one table
+            units[m.name] = SUMMARY_UNITS.get(m.summary, "")
     return units
 
 

@@ -37,7 +37,7 @@ class RandomDrops(Manipulator):
     def __init__(self, component: str, fraction: float, seed: int = 0) -> None:
         if not 0.0 <= fraction <= 1.0:
             raise SystemStructureError(f"drop fraction must be in [0, 1], got {fraction}", component)
-        self.component, self.fraction = component, fraction
+        self.component, self.fraction, self.seed = component, fraction, seed  # seed kept for run.json
         self._rng = np.random.default_rng(seed)
         self.dropped: list[float] = []  # start times of the dropped steps [s]
 

@@ -33,6 +33,8 @@ from its next own tick after that (Jacobi: from the next tick on;
 from __future__ import annotations
 
 import contextlib
+import fnmatch
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,9 +48,10 @@ from rpo.systems.master.checks import check_manipulators, check_out_dir, run_gri
 from rpo.systems.master.connections import TYPES, Transfers
 from rpo.systems.master.manipulators import Manipulator
 from rpo.systems.master import interrupts
-from rpo.systems.master.observers import CsvWriter, MemoryRecorder, Observer, ProgressBar, SlaveView
+from rpo.systems.master.observers import CsvWriter, MemoryRecorder, Observer, SlaveView
 from rpo.systems.master.observers import read_results
 from rpo.systems.master.options import RunOptions
+from rpo.systems.master.progress import progress_observer
 from rpo.systems.master.scheduler import gauss_seidel_order
 from rpo.systems.master.slaves import Slave, open_slaves
 from rpo.systems.master.units import UnitsSidecar
@@ -154,7 +157,7 @@ def execute(system: Any, open_all: Callable[[list], ContextManager[dict[str, Any
     csv = CsvWriter(Path(options.out_dir) / "results.csv") if options.out_dir is not None else None
     memory = MemoryRecorder() if csv is None else None  # with a folder the samples go to disk only
     watchers = [w for w in (memory, *options.observers, csv) if w is not None] \
-        + ([ProgressBar(system.name)] if options.progress else [])
+        + ([progress_observer(system.name)] if options.progress else [])  # a bar on a terminal only
     folder = claim(options.out_dir) if csv is not None else contextlib.nullcontext()
     wall0 = time.perf_counter()
     # the folder is claimed before any FMU loads; SIGTERM is held off FMU code (interrupts.py)
@@ -272,6 +275,12 @@ def _expand(slaves: dict[str, Slave], record: Sequence[str] | None) -> list[str]
     out, problems = [], []
     for item in record:
         comp, _, var = item.partition(".")
+        if any(c in item for c in "*?"):  # an fnmatch pattern (--output-variables 'dynamics.r_*')
+            matches = _matching(slaves, item)
+            out.extend(n for n in matches if n not in out)
+            if not matches:
+                problems.append(f"record {item!r}: the pattern matches no non-String variable")
+            continue
         if comp not in slaves:
             problems.append(f"record {item!r}: no component {comp!r}")
             continue
@@ -285,3 +294,16 @@ def _expand(slaves: dict[str, Slave], record: Sequence[str] | None) -> list[str]
     if problems:
         raise SystemStructureError(problems, "record")
     return out
+
+
+def _matching(slaves: dict[str, Slave], pattern: str) -> list[str]:
+    """Non-String, non-parameter ``comp.var`` names matching an fnmatch pattern (``*``, ``?``).
+
+    Parameters (constant over a run) are recorded only when named exactly:
+    ``dynamics.*`` means the dynamics' signals, not its forty settings.
+    """
+    # "[" is literal: element names such as r_TC_H[2] are matched as written ("dynamics.r_TC_H[*]")
+    regex = fnmatch.translate(pattern.replace("[", "[[]"))
+    found = [f"{s.name}.{v.name}" for s in slaves.values() for v in s.variables.values()
+             if v.type != "String" and v.causality not in ("parameter", "calculatedParameter")]
+    return [n for n in found if re.fullmatch(regex, n)]

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -48,8 +49,42 @@ def reliable_count(samples: np.ndarray) -> int:
     return int(np.sum(samples["estimator.meas_reliable"][new] > 0.5)) + first
 
 
-def write_summary(out_dir: Path, title: str, rows: dict) -> None:
-    """``summary.txt`` (aligned, human) and ``summary.json`` (machine) in ``out_dir``.
+# Every summary key of the shipped reports and its unit ("1": a count or a ratio). Keys are what
+# programs read (summary.json "values", rpo.Result.summary, campaign metrics); the labels of
+# summary.txt are for people. The campaign report takes a summary metric's unit from here.
+SUMMARY_UNITS = {
+    "simulated_time": "s",
+    "judged_after": "s",  # errors are judged from this time on (the transient before it is left out)
+    "position_error_max_abs_T": "m",  # per axis X_T, Y_T, Z_T: true chaser position - guidance reference
+    "position_error_rms_T": "m",
+    "position_error_norm_max": "m",
+    "theta_los_max": "deg",
+    "theta_los_max_after": "deg",
+    "est_position_error_median": "m",  # |estimated - true r_CT_C|
+    "est_position_error_p95": "m",
+    "est_position_error_max": "m",
+    "est_attitude_error_median": "deg",  # angle between estimated and true q_TC
+    "est_attitude_error_p95": "deg",
+    "est_attitude_error_max": "deg",
+    "images_processed": "1",
+    "measurements_reliable": "1",
+    "measurements_unreliable": "1",
+    "r_TC_H_start": "m",
+    "r_TC_H_end": "m",
+    "drift": "m",
+    "wall_time": "s",
+    "real_time_factor": "1",
+    "cpu_time_per_fmu": "s",
+}
+
+
+def write_summary(out_dir: Path, title: str, rows: dict) -> dict:
+    """``summary.txt`` (aligned, for people) and ``summary.json`` (for programs) in ``out_dir``.
+
+    ``summary.json`` is ``{"title", "values", "units", "labels"}``, each a
+    map by snake_case key: ``values["position_error_norm_max"]`` is a number
+    (or a list, or a map), ``units[...]`` its unit, ``labels[...]`` the line
+    of ``summary.txt``.
 
     Parameters
     ----------
@@ -58,16 +93,47 @@ def write_summary(out_dir: Path, title: str, rows: dict) -> None:
     title : str
         First line of ``summary.txt``.
     rows : dict
-        Label (with its unit) -> number, list or dict; floats print with 4
-        significant digits in the text, in full in the JSON.
+        Key -> ``(label, value)``, the key one of :data:`SUMMARY_UNITS`;
+        floats print with 4 significant digits in the text, in full in the
+        JSON. A row keyed by its label alone (``"drift [m]": 0.1``, the old
+        form) gets a key made from the label and the unit in its brackets.
+
+    Returns
+    -------
+    dict
+        What ``summary.json`` holds.
+
+    Raises
+    ------
+    KeyError
+        A ``(label, value)`` row whose key has no unit in :data:`SUMMARY_UNITS`.
     """
+    values, units, labels = {}, {}, {}
+    for key, row in rows.items():
+        if isinstance(row, tuple) and len(row) == 2 and isinstance(row[0], str):
+            if key not in SUMMARY_UNITS:
+                raise KeyError(f"summary key {key!r} has no unit in SUMMARY_UNITS")
+            (labels[key], values[key]), units[key] = row, SUMMARY_UNITS[key]
+        else:
+            new = label_key(key)
+            values[new], labels[new] = row, key
+            found = re.search(r"\[([^\]]+)\]\s*$", key)
+            units[new] = found[1] if found else "1"
     out_dir.mkdir(parents=True, exist_ok=True)
-    width = max(len(k) for k in rows)
-    lines = [title, "=" * len(title)] + [f"{k:<{width}}  {_fmt(v)}" for k, v in rows.items()]
+    width = max(len(v) for v in labels.values())
+    lines = [title, "=" * len(title)] + [f"{labels[k]:<{width}}  {_fmt(v)}" for k, v in values.items()]
+    data = {"title": title, "values": values, "units": units, "labels": labels}
     # atomic: a reader (a campaign collecting summaries) sees the old file or the whole new one
     write_atomic(out_dir / "summary.txt", "\n".join(lines) + "\n")
-    write_atomic(out_dir / "summary.json", json.dumps(rows, indent=2, default=float) + "\n")
+    write_atomic(out_dir / "summary.json", json.dumps(data, indent=2, default=float) + "\n")
     print("\n".join(lines))
+    return data
+
+
+def label_key(label: str) -> str:
+    """A snake_case key from a display label: ``"drift |r| [m]"`` -> ``"drift_r"``."""
+    text = re.sub(r"\[[^\]]*\]\s*$", "", label).strip().lower()
+    return re.sub(r"[^0-9a-z]+", "_", text).strip("_")
 
 
 def save_figure(fig, path: Path, **savefig_kw) -> None:

@@ -67,16 +67,22 @@ def motion_report(structure, result, out_dir: Path, images: dict | None = None) 
     after = (e["t"] >= converged) & (s["estimator.est_valid"] > 0.5)
     reliable = reliable_count(s)
     n_img = int(s["estimator.images_processed"][-1])
-    summary = {
-        "simulated [s]": float(e["t"][-1]),
-        f"attitude error after {converged:.0f} s, median / p95 / max [deg]": _stats(e["att_deg"][after]),
-        f"position error after {converged:.0f} s, median / p95 / max [m]": _stats(e["pos_m"][after]),
-        "images processed": n_img,
-        "measurements reliable / unreliable": [reliable, n_img - reliable],
-        "wall time [s]": result.wall_time,
-        "real-time factor": result.real_time_factor,
+    a = f"after {converged:.0f} s"  # the keys stay fixed; judged_after says from when
+    rows = {  # key -> (the label of summary.txt, value); units in SUMMARY_UNITS
+        "simulated_time": ("simulated [s]", float(e["t"][-1])),
+        "judged_after": ("errors judged after [s]", converged),
     }
-    write_summary(out_dir, f"motion estimation of a tumbling target ({structure.name})", summary)
+    for what, unit, x in (("attitude", "deg", e["att_deg"][after]), ("position", "m", e["pos_m"][after])):
+        for stat, value in zip(("median", "p95", "max"), _stats(x)):
+            rows[f"est_{what}_error_{stat}"] = (f"{what} error {a}, {stat} [{unit}]", value)
+    rows.update({
+        "images_processed": ("images processed", n_img),
+        "measurements_reliable": ("measurements reliable", reliable),
+        "measurements_unreliable": ("measurements unreliable", n_img - reliable),
+        "wall_time": ("wall time [s]", result.wall_time),
+        "real_time_factor": ("real-time factor", result.real_time_factor),
+    })
+    summary = write_summary(out_dir, f"motion estimation of a tumbling target ({structure.name})", rows)["values"]
     _fig8(e, s, out_dir)
     if images:
         from rpo.systems.reports.fig14 import fig14  # the estimator's stereo and ICP: only with images

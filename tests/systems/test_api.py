@@ -49,7 +49,7 @@ def test_run_applies_set_and_returns_samples(ramp_fmu):
     assert result.samples["a.y"][-1] == pytest.approx(30.0)  # 10 steps of k = 3
     np.testing.assert_array_equal(result.column("a.v_out")[-1], [1.0, 2.0])  # the vector set element-wise
     assert result.column("a.v_out").shape == (11, 2)
-    assert result.sim_time == pytest.approx(1.0) and result.summary["simulated [s]"] == pytest.approx(1.0)
+    assert result.sim_time == pytest.approx(1.0) and result.summary["simulated_time"] == pytest.approx(1.0)
     assert result.csv_path is None
     assert "k" not in s.component("a").params  # the caller's structure is not changed
 
@@ -61,7 +61,7 @@ def test_run_with_out_streams_the_csv_and_returns_the_report_summary(shipped, tm
     back = read_csv(tmp_path / "results.csv")
     np.testing.assert_array_equal(back["dynamics.r_TC_H[2]"], result.samples["dynamics.r_TC_H[2]"])
     drift = np.linalg.norm(result.column("dynamics.r_TC_H")[-1] - result.column("dynamics.r_TC_H")[0])
-    assert result.summary["drift |r(end) - r(0)| [m]"] == pytest.approx(drift)
+    assert result.summary["drift"] == pytest.approx(drift) and result.summary_units["drift"] == "m"
     assert (tmp_path / "summary.json").is_file() and result.csv_path == tmp_path / "results.csv"
 
 

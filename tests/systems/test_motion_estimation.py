@@ -41,5 +41,5 @@ def test_report_writes_summary_and_figures(run, tmp_path):
     structure, result, out = run
     summary = motion_report(structure, result, tmp_path)
     assert (tmp_path / "summary.txt").is_file() and (tmp_path / "fig8_quaternion.png").is_file()
-    assert summary["images processed"] == 20 and summary["measurements reliable / unreliable"][0] >= 18
+    assert summary["images_processed"] == 20 and summary["measurements_reliable"] >= 18
     assert (out / "results.csv").is_file()

@@ -90,8 +90,8 @@ def test_report_writes_summary_and_figures(shipped, nominal, tmp_path):
     summary = proximity_report(shipped("proximity"), nominal, tmp_path)
     for name in ("summary.txt", "summary.json", "fig11_path_T.png", "fig12_xyz_T.png", "fig13_fov.png"):
         assert (tmp_path / name).stat().st_size > 0
-    assert summary["images processed"] == int(STOP / 5.0)
-    assert max(summary["position error after 60 s, max |X_T|,|Y_T|,|Z_T| [m]"]) <= 0.5
+    assert summary["images_processed"] == int(STOP / 5.0)
+    assert summary["judged_after"] == 60.0 and max(summary["position_error_max_abs_T"]) <= 0.5
 
 
 def test_report_of_a_run_shorter_than_the_settling_time(shipped, tmp_path):
@@ -99,4 +99,4 @@ def test_report_of_a_run_shorter_than_the_settling_time(shipped, tmp_path):
 
     short = simulate_system(shipped("proximity"), RunOptions(stop_time=10.0))
     summary = proximity_report(shipped("proximity"), short, tmp_path)  # judged over the whole run
-    assert "max |position error| after 0 s [m]" in summary and summary["images processed"] == 2
+    assert summary["judged_after"] == 0.0 and summary["images_processed"] == 2

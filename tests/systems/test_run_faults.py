@@ -157,7 +157,7 @@ def test_links_planted_in_the_output_folder_are_replaced_not_followed(shipped, t
     assert victim.read_text() == "keep"
     for name in ("results.csv", "summary.json", "summary.txt", "free_drift.png"):
         assert not (out / name).is_symlink() and (out / name).stat().st_size > 0, name
-    assert result.summary["simulated [s]"] == 5.0
+    assert result.summary["simulated_time"] == 5.0
 
 
 def test_a_full_disk_mid_run_keeps_whole_lines_and_ends_in_one_line(shipped, tmp_path, monkeypatch, capsys):

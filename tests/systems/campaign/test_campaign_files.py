@@ -58,11 +58,11 @@ def test_estimator_envelope_geometry_is_issue_11s():
 
 
 def test_a_summary_list_element_is_a_metric():
-    summary = {"attitude error after 20 s, median / p95 / max [deg]": [0.5, 1.2, 1.9]}
+    summary = {"position_error_max_abs_T": [0.5, 1.2, 1.9]}
     key = next(iter(summary))
-    values = evaluate([Metric("att_max", summary=key, item=2), Metric("att_whole", summary=key)],
+    values = evaluate([Metric("err_z", summary=key, item=2), Metric("err_whole", summary=key)],
                       None, np.zeros(1), summary)
-    assert values["att_max"] == 1.9 and np.isnan(values["att_whole"])
+    assert values["err_z"] == 1.9 and np.isnan(values["err_whole"])
     assert np.isnan(evaluate([Metric("m", summary=key, item=3)], None, np.zeros(1), summary)["m"])
 
 
