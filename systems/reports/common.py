@@ -69,6 +69,10 @@ SUMMARY_UNITS = {
     "images_processed": "1",
     "measurements_reliable": "1",
     "measurements_unreliable": "1",
+    "tracking_error_max_abs_T": "m",  # truth loop: true chaser position - guidance reference, per axis
+    "tracking_error_rms_T": "m",
+    "tracking_error_norm_max": "m",
+    "delta_v": "m/s",  # thruster delta-v, accumulated over the run
     "r_TC_H_start": "m",
     "r_TC_H_end": "m",
     "drift": "m",

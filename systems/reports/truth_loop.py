@@ -63,16 +63,20 @@ def truth_loop_report(structure, result, out_dir: Path, observers=()) -> None:
     settle = SETTLE_S if e["t"][-1] > 2 * SETTLE_S else 0.0  # a short run: judge all of it
     after = e["t"] >= settle
     err = e["err_T"][after]
+    a = f"after {settle:.0f} s"  # the keys stay fixed; judged_after says from when
     write_summary(out_dir, "truth loop: dynamics + controller on true states", {
-        "simulated [s]": float(e["t"][-1]),
-        f"tracking error after {settle:.0f} s, max |X_T|,|Y_T|,|Z_T| [m]": np.abs(err).max(axis=0).tolist(),
-        f"tracking error after {settle:.0f} s, RMS X_T,Y_T,Z_T [m]": np.sqrt((err ** 2).mean(axis=0)).tolist(),
-        f"max |tracking error| after {settle:.0f} s [m]": float(np.linalg.norm(err, axis=1).max()),
-        "theta_LOS max over the run [deg]": float(np.nanmax(e["theta_LOS_deg"])),
-        f"theta_LOS max after {settle:.0f} s [deg]": float(np.nanmax(e["theta_LOS_deg"][after])),
-        "delta-v of the thrusters [m/s]": float(e["dv"][-1]),
-        "wall time [s]": result.wall_time,
-        "real-time factor": result.real_time_factor,
+        "simulated_time": ("simulated [s]", float(e["t"][-1])),
+        "judged_after": ("errors judged after [s]", settle),
+        "tracking_error_max_abs_T": (f"tracking error {a}, max |X_T|,|Y_T|,|Z_T| [m]",
+                                     np.abs(err).max(axis=0).tolist()),
+        "tracking_error_rms_T": (f"tracking error {a}, RMS X_T,Y_T,Z_T [m]",
+                                 np.sqrt((err ** 2).mean(axis=0)).tolist()),
+        "tracking_error_norm_max": (f"max |tracking error| {a} [m]", float(np.linalg.norm(err, axis=1).max())),
+        "theta_los_max": ("theta_LOS max over the run [deg]", float(np.nanmax(e["theta_LOS_deg"]))),
+        "theta_los_max_after": (f"theta_LOS max {a} [deg]", float(np.nanmax(e["theta_LOS_deg"][after]))),
+        "delta_v": ("delta-v of the thrusters [m/s]", float(e["dv"][-1])),
+        "wall_time": ("wall time [s]", result.wall_time),
+        "real_time_factor": ("real-time factor", result.real_time_factor),
     })
     _figure(e, settle, out_dir / "truth_loop.png")
 
