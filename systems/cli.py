@@ -110,6 +110,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("path", type=Path)
     p.set_defaults(func=_cmd_info)
 
+    p = sub.add_parser("animate", help="GIF of a finished run: the path in {T} beside the left camera image")
+    p.add_argument("out_dir", type=Path, help="the run's output folder (with results.csv)")
+    p.add_argument("--frames", type=int, default=60, help="most frames, spread over the run (default 60)")
+    p.add_argument("--fps", type=float, default=6.0, help="frames per second (default 6)")
+    p.add_argument("--out", type=Path, default=None, help="the GIF to write (default OUT_DIR/animation.gif)")
+    p.add_argument("--system", default=None, help="system file or shipped name whose camera parameters to use")
+    p.set_defaults(func=_cmd_animate)
+
     from rpo.systems.campaign.cli import add_parser as add_campaign
 
     add_campaign(sub)
@@ -271,6 +279,20 @@ def _apply_set(structure, item: str) -> None:
         raise SystemStructureError(f"--set expects COMP.VAR=VALUE, got {item!r}", "command line")
     # parsed by the variable's declared type: "abc" for a Real or "maybe" for a Boolean is refused here
     structure.set_text(target.strip(), raw)
+
+
+# -- animate -------------------------------------------------------------------
+def _cmd_animate(args) -> int:
+    from rpo.systems.reports.animate import AnimationOptions, animate, camera_params
+
+    camera = {}
+    if args.system is not None:
+        from rpo.systems.api import _system_path
+
+        camera = camera_params(_system_path(args.system))
+    options = AnimationOptions(frames=args.frames, fps=args.fps, camera=camera)
+    print(animate(args.out_dir, args.out, options))
+    return 0
 
 
 # -- info ----------------------------------------------------------------------

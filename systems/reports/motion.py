@@ -83,7 +83,9 @@ def motion_report(structure, result, out_dir: Path, images: dict | None = None) 
         "real_time_factor": ("real-time factor", result.real_time_factor),
     })
     summary = write_summary(out_dir, f"motion estimation of a tumbling target ({structure.name})", rows)["values"]
-    _fig8(e, s, out_dir)
+    fig = fig8_figure(e, s)
+    save_figure(fig, out_dir / "fig8_quaternion.png", dpi=110)
+    figure().close(fig)
     if images:
         from rpo.systems.reports.fig14 import fig14  # the estimator's stereo and ICP: only with images
 
@@ -115,7 +117,21 @@ def _stats(x: np.ndarray) -> list[float]:
     return [float(np.median(x)), float(np.percentile(x, 95)), float(np.max(x))]
 
 
-def _fig8(e, s: np.ndarray, out_dir: Path) -> None:
+def fig8_figure(e: dict, s: np.ndarray):
+    """Fig. 8: estimated vs true q_TC, then the attitude error [deg] and the position error [m].
+
+    Parameters
+    ----------
+    e : dict
+        :func:`motion_errors` of the run.
+    s : structured ndarray
+        The recorded results (measurement marks).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three axes sharing time: quaternion, attitude error, position error.
+    """
     plt = figure()
     fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True, height_ratios=(1.4, 1, 1))
     # same sign for the plot: estimates and truth are both canonical (w >= 0)
@@ -129,5 +145,4 @@ def _fig8(e, s: np.ndarray, out_dir: Path) -> None:
     error_panels(axes[2], axes[1], s, per_axis=False)
     axes[2].set_xlabel("time [s]")
     fig.tight_layout()
-    save_figure(fig, out_dir / "fig8_quaternion.png", dpi=110)
-    plt.close(fig)
+    return fig

@@ -69,9 +69,9 @@ def proximity_report(structure, result, out_dir: Path, images: dict | None = Non
         "cpu_time_per_fmu": ("cpu time per FMU [s]", {k: round(v, 3) for k, v in result.cpu_time.items()}),
     }
     summary = write_summary(out_dir, "closed-loop proximity manoeuvre (paper section 3.3)", rows)["values"]
-    _fig11(e, out_dir)
+    _save(fig11_figure(e), out_dir / "fig11_path_T.png")
     _fig12(e, out_dir)
-    _fig13(s, structure, out_dir)
+    _save(fig13_figure(s, structure), out_dir / "fig13_fov.png")
     estimate_vs_truth(s, out_dir / "fig15_estimate_vs_truth.png",
                       "Estimate vs truth during the manoeuvre: vision estimate minus the dynamics' truth")
     if images:
@@ -98,8 +98,19 @@ def proximity_system_report(structure, result, out_dir: Path, observers=()) -> N
     proximity_report(structure, result, out_dir, grabbed_images(observers))
 
 
-def _fig11(e, out_dir: Path) -> None:
-    """3-D path and the Y_T-Z_T side view, both at equal scale on every axis."""
+def fig11_figure(e: dict):
+    """Fig. 11: the 3-D path and the Y_T-Z_T side view, both at equal scale on every axis.
+
+    Parameters
+    ----------
+    e : dict
+        :func:`errors` of a run (``r_T``, ``ref_T`` (N, 3) in {T} [m]).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Axes: the 3-D path, the side view (with the deviation inset).
+    """
     plt = figure()
     fig = plt.figure(figsize=(11, 5.2))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
@@ -122,8 +133,7 @@ def _fig11(e, out_dir: Path) -> None:
     _deviation_inset(side, e)
     fig.suptitle("Fig. 11: position of the chaser in {T}", fontsize=11)
     fig.tight_layout()
-    save_figure(fig, out_dir / "fig11_path_T.png", dpi=110)
-    plt.close(fig)
+    return fig
 
 
 def _cube_limits(ax, points: np.ndarray) -> None:
@@ -160,8 +170,22 @@ def _fig12(e, out_dir: Path) -> None:
     plt.close(fig)
 
 
-def _fig13(s, structure, out_dir: Path) -> None:
-    """The target in the left image over the run: centre track and outlines, over the whole FOV."""
+def fig13_figure(s: np.ndarray, structure):
+    """Fig. 13: the target in the left image over the run, centre track and outlines, whole FOV.
+
+    Parameters
+    ----------
+    s : structured ndarray
+        Recorded results with ``dynamics.r_CT_C`` and ``dynamics.q_TC``.
+    structure : SystemStructure
+        The system run: the camera's ``width``, ``height``, ``hfov_deg``,
+        ``baseline`` and target mesh.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        First axes: the image plane, ``u`` 0..width and ``v`` height..0 [px].
+    """
     from rpo.blocks.scene.rig import StereoRig
 
     rig = StereoRig(**_rig_params(structure))
@@ -187,8 +211,7 @@ def _fig13(s, structure, out_dir: Path) -> None:
                  f"image centre; inset: centre track enlarged", fontsize=9)
     _centre_inset(ax, uv, t, cmap, norm, rig)
     ax.legend(loc="lower left", fontsize=8)
-    save_figure(fig, out_dir / "fig13_fov.png", dpi=110)
-    plt.close(fig)
+    return fig
 
 
 def _centre_inset(ax, uv, t, cmap, norm, rig) -> None:
@@ -226,6 +249,11 @@ def _outline(rig, vertices_T: np.ndarray, r_CT_C: np.ndarray, q_TC: np.ndarray) 
     if len(uv) < 3:
         return None
     return uv[ConvexHull(uv).vertices]
+
+
+def _save(fig, path: Path) -> None:
+    save_figure(fig, path, dpi=110)
+    figure().close(fig)
 
 
 def _rig_params(structure) -> dict:
