@@ -18,8 +18,10 @@ class RunOptions:
     output_interval : float, optional
         Recording interval [s], a multiple of the base step (default: base step).
     record : sequence of str, optional
-        ``"component.variable"`` names (vector base names expand); default:
-        every non-String output.
+        ``"component.variable"`` names (vector base names expand) or fnmatch
+        patterns (``"dynamics.r_*"``: ``*`` and ``?``, brackets literal;
+        signals only, parameters by exact name); default: every non-String
+        output.
     algorithm : {"gauss-seidel", "jacobi"}
         Order of the components within a tick.
     out_dir : path, optional
