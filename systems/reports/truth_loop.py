@@ -58,8 +58,19 @@ def truth_loop_report(structure, result, out_dir: Path, observers=()) -> None:
         Output folder.
     observers : sequence, optional
         The run's observers (unused: the report reads only the results).
+
+    Raises
+    ------
+    ValueError
+        A column the report reads was not recorded.
     """
-    e = truth_loop_series(structure, result.samples)
+    s = result.samples
+    need = ("dynamics.r_CT_C[1]", "dynamics.q_TC[1]", "controller.r_req_T[1]", "controller.theta_LOS",
+            "controller.F_thr[1]")
+    missing = [c for c in need if c not in s.dtype.names]
+    if missing:
+        raise ValueError(f"columns {missing} not recorded (record them, or run with report=False)")
+    e = truth_loop_series(structure, s)
     settle = SETTLE_S if e["t"][-1] > 2 * SETTLE_S else 0.0  # a short run: judge all of it
     after = e["t"] >= settle
     err = e["err_T"][after]
