@@ -80,9 +80,17 @@ def test_a_blown_up_open_system_fails_instead_of_writing_nan(shipped, tmp_path):
 
 
 SIGINT_CHILD = textwrap.dedent('''
-    import os, signal, sys
-    import rpo
+    import os, shutil, signal, sys
+    from pathlib import Path
     from rpo.errors import RpoError
+    from rpo.systems.library import SYSTEMS
+    from rpo.systems.master.options import RunOptions
+    from rpo.systems.master.run import simulate_system
+    from rpo.systems.ssp import read_system
+
+    structure = read_system(SYSTEMS / "free_drift.ssd")
+    for comp in structure.components:  # a private copy: build/fmus/ may be rebuilt meanwhile
+        comp.fmu = Path(shutil.copy2(comp.fmu, sys.argv[1]))
 
     def hook(event, args):
         # a real Ctrl-C, delivered while fmi2Instantiate imports the FMU's script: the
@@ -91,7 +99,7 @@ SIGINT_CHILD = textwrap.dedent('''
             os.kill(os.getpid(), signal.SIGINT)
     sys.addaudithook(hook)
     try:
-        rpo.run("free_drift", stop_time=1.0, out=sys.argv[1], progress=False)
+        simulate_system(structure, RunOptions(stop_time=1.0))
     except KeyboardInterrupt as exc:
         print("interrupted:", exc)
     except RpoError as exc:
