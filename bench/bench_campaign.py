@@ -2,7 +2,7 @@
 
 Not a test: run it by hand on an otherwise idle machine and read the ratios.
 
-    .venv/bin/python bench/bench_campaign.py [--runs 40] [--stop-time 300] [--memory-runs 100]
+    .venv/bin/python bench/bench_campaign.py [--runs 40] [--stop-time 1200] [--memory-runs 100]
 
 1. ``--runs`` short free-drift runs (each ``--stop-time`` s of simulated time), once serially in
    this process (``run_case`` in a loop: the same code a worker runs, no Dask) and once on a
@@ -10,6 +10,9 @@ Not a test: run it by hand on an otherwise idle machine and read the ratios.
    run process) and warm. Ratio: serial / cluster wall time (target >= 1.8 on 2 cores). The
    CPU time of both (workers, run processes, scheduler and client included) gives the ratio the
    same machine would show idle: on a shared machine the wall times measure the neighbours.
+   Dask adds ~0.05-0.1 s of CPU per run (scheduler, workers, the run process's round trip), so
+   the ratio needs runs of a few seconds: measured 1.96x (CPU projection) with 1200 s free-drift
+   runs (2.2 s CPU each), 1.53x with 300 s runs (0.47 s CPU each).
 2. Per-run overhead: the same number of 0.1 s runs (one step: instantiate, initialise, step,
    terminate, free) on the warm cluster. Wall time x workers / runs is what a run costs besides
    its simulation: dispatch plus FMU instantiation (target <= 0.5 s); the part inside the run
@@ -160,7 +163,7 @@ def _memory(client, many: list[dict], timeout: float) -> None:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--runs", type=int, default=40)
-    p.add_argument("--stop-time", type=float, default=300.0, help="simulated time of a short run [s]")
+    p.add_argument("--stop-time", type=float, default=1200.0, help="simulated time of a short run [s] (free_drift's own stop time)")
     p.add_argument("--memory-runs", type=int, default=100)
     p.add_argument("--workers", type=int, default=2)
     args = p.parse_args(argv)
