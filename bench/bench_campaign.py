@@ -163,7 +163,8 @@ def _memory(client, many: list[dict], timeout: float) -> None:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--runs", type=int, default=40)
-    p.add_argument("--stop-time", type=float, default=1200.0, help="simulated time of a short run [s] (free_drift's own stop time)")
+    p.add_argument("--stop-time", type=float, default=1200.0,
+                   help="simulated time of a short run [s] (free_drift's own stop time)")
     p.add_argument("--memory-runs", type=int, default=100)
     p.add_argument("--workers", type=int, default=2)
     args = p.parse_args(argv)
