@@ -221,6 +221,7 @@ def _centre_inset(ax, uv, t, cmap, norm, rig) -> None:
     ins.plot(rig.cx, rig.cy, "k+", ms=8)
     ins.set_aspect("equal", adjustable="datalim")
     ins.invert_yaxis()
+    ins.set_title("centre track (+: image centre)", fontsize=7, pad=2)
     ins.set_xlabel("u [px]", fontsize=7, labelpad=1), ins.set_ylabel("v [px]", fontsize=7, labelpad=1)
     ins.tick_params(labelsize=6)
     ins.grid(True, lw=0.4)
