@@ -291,7 +291,9 @@ def _cmd_animate(args) -> int:
 
         camera = camera_params(_system_path(args.system))
     options = AnimationOptions(frames=args.frames, fps=args.fps, camera=camera)
-    print(animate(args.out_dir, args.out, options))
+    path = animate(args.out_dir, args.out, options)
+    if not getattr(args, "quiet", False):
+        print(path)
     return 0
 
 
