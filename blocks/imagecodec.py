@@ -3,7 +3,7 @@
 An 8-bit grey image (``(H, W)`` uint8) becomes the ASCII text of a base64 PNG
 (``cv2.imencode``, PNG compression level 1: fast, and still lossless);
 16-bit images (depth in mm) are accepted too. Decoding a corrupt or empty
-string raises :class:`~blocks.errors.PortError` with a clear message.
+string raises :class:`~rpo.blocks.errors.PortError` with a clear message.
 Measured cost: see ``bench/bench_renderer.py`` and ``docs/renderer.md``.
 """
 

@@ -1,4 +1,4 @@
-"""Map a block's :class:`~blocks.ports.BlockSpec` onto pythonfmu variables.
+"""Map a block's :class:`~rpo.blocks.ports.BlockSpec` onto pythonfmu variables.
 
 Every rpo FMU is a subclass of :class:`BlockFmu` that only names its block
 class. This module does the rest once, for all of them:
@@ -19,7 +19,7 @@ class. This module does the rest once, for all of them:
   initialisation mode, so a bad parameter fails there with a message naming it.
 
 Bad input during a step (NaN, an unreadable image...) raises an
-:class:`~blocks.errors.RpoError` inside the block; it is logged through the
+:class:`~rpo.blocks.errors.RpoError` inside the block; it is logged through the
 FMI logger and reported as ``fmi2Discard`` so the master stops cleanly and
 quotes the message.
 """

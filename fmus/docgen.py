@@ -1,6 +1,6 @@
 """Generate ``docs/fmus/<FMU>.md``: one page per FMU with its variable table.
 
-The table comes from the block's :class:`~blocks.ports.BlockSpec` (the one
+The table comes from the block's :class:`~rpo.blocks.ports.BlockSpec` (the one
 declaration), so it cannot disagree with the FMU. ``python -m rpo.fmus.docgen``
 rewrites the pages; a test fails when a committed page is stale.
 """

@@ -7,7 +7,7 @@ from rpo.fmus._expose import BlockFmu
 
 
 class RpoController(BlockFmu):
-    """Co-simulation slave around :class:`~blocks.controller.ControllerBlock`."""
+    """Co-simulation slave around :class:`~rpo.blocks.controller.ControllerBlock`."""
 
     # the systems' 0.1 s step; stop: 1000 steps (fmpy simulate coarsens its step beyond 1000)
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=100.0, step_size=0.1)

@@ -3,7 +3,7 @@
 ``SystemStructure`` is what an ``.ssd`` file holds (``rpo.systems.ssp``) and what
 the master runs (``rpo.systems.master.run``). It is validated as a whole
 (:meth:`SystemStructure.validate`) against the FMUs' model descriptions: every
-problem found is listed in one :class:`~systems.errors.SystemStructureError`.
+problem found is listed in one :class:`~rpo.systems.errors.SystemStructureError`.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Nonlinear counterparts of ``design.py``: the dynamics block itself.
 
 * :func:`linearize_dynamics` - finite-difference linearisation of
-  :class:`~blocks.dynamics.DynamicsBlock` (two-body orbits of both
+  :class:`~rpo.blocks.dynamics.DynamicsBlock` (two-body orbits of both
   spacecraft) about station keeping, as the discrete map over one step;
   compared with the analytic CW matrices in the tests and the docs.
 * :func:`simulate_offset` - the truth closed loop (DynamicsBlock +

@@ -2,8 +2,8 @@
 
 Every default below is one of the scenario's numbers; each carries its reason.
 The gains are the worked example of ``rpo.blocks.controller.design``
-(:func:`~blocks.controller.design.design_position_gains` /
-:func:`~blocks.controller.design.design_attitude_gains`), rounded; a test checks
+(:func:`~rpo.blocks.controller.design.design_position_gains` /
+:func:`~rpo.blocks.controller.design.design_attitude_gains`), rounded; a test checks
 that the defaults and the design agree.
 """
 

@@ -60,7 +60,7 @@ class VisionEstimatorBlock(Block):
     ----------
     params : mapping, optional
         Values for :data:`rpo.blocks.estimator.spec.SPEC` parameters; bad values
-        raise :class:`~blocks.errors.ParameterError` listing every problem, a
+        raise :class:`~rpo.blocks.errors.ParameterError` listing every problem, a
         missing mesh file :class:`rpo.blocks.scene.target.MeshFileError`.
     """
 

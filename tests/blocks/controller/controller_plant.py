@@ -1,6 +1,6 @@
 """Truth-feedback loop of the controller's closed-loop tests.
 
-The plant is the project's :class:`~blocks.dynamics.DynamicsBlock` (two-body
+The plant is the project's :class:`~rpo.blocks.dynamics.DynamicsBlock` (two-body
 orbits of target and chaser, rigid-body attitude, wheels, thrusters); the
 controller receives its *true* outputs, the wiring the systems use for design
 work (dynamics -> controller, no estimator).
