@@ -102,25 +102,31 @@ class Slave:
     def close(self) -> None:
         """Terminate (if initialised) and free the instance; never raises.
 
-        After ``fmi2Fatal`` nothing is called: FMI 2.0 allows no call on such an
-        instance, and pythonfmu 0.7 has by then released its Python object, so
-        ``fmi2Terminate`` would use freed memory and ``fmi2FreeInstance`` free it
-        twice (heap corruption at exit). The instance is left allocated.
+        After ``fmi2Fatal`` nothing is called, also when one of the calls here
+        answers it: FMI 2.0 allows no call on such an instance, and pythonfmu
+        0.7 has by then released its Python object, so ``fmi2Terminate`` would
+        use freed memory and ``fmi2FreeInstance`` free it twice (heap
+        corruption at exit). The instance is left allocated.
+
+        Right before ``fmi2FreeInstance`` one empty call delivers the messages
+        still queued on the FMU's Python side: pythonfmu 0.7's
+        ``fmi2FreeInstance`` destroys the instance's logger before the instance,
+        whose destructor then sends what is queued through the freed logger
+        (a segfault). Every other pythonfmu call delivers the queue first.
         """
         if self._fatal:
             self._state = "loaded"
-        try:
-            if self._state in ("initializing", "stepping") and any(v.type == "String" for v in self.variables.values()):
-                # pythonfmu keeps the bytes of the last getString in a buffer until the next
-                # getString or fmi2FreeInstance; an empty getString releases them now
-                self._fmu.getString([])
-        except Exception:  # noqa: BLE001 - closing must go on whatever the FMU says
-            pass
-        try:
-            if self._state in ("initializing", "stepping"):
-                self._fmu.terminate()
-        except Exception:  # noqa: BLE001 - closing must go on whatever the FMU says
-            pass
+        if self._state in ("initializing", "stepping"):
+            if self._closing_call(self._fmu.terminate):
+                self._state = "terminated"
+        if self._state == "instantiated":
+            self._closing_call(self._fmu.setReal, [], [])  # FMI allows setters before initialisation
+        elif self._state != "loaded" and any(v.type == "String" for v in self.variables.values()):
+            # also releases the bytes of the last getString, which pythonfmu keeps until
+            # the next getString or fmi2FreeInstance
+            self._closing_call(self._fmu.getString, [])
+        elif self._state != "loaded":
+            self._closing_call(self._fmu.getReal, [])
         try:
             if self._state != "loaded":
                 self._fmu.freeInstance()
@@ -133,6 +139,25 @@ class Slave:
         sys.path[:] = [p for p in sys.path if p != resources]
         sys.path_importer_cache.pop(resources, None)
         shutil.rmtree(self._dir, ignore_errors=True)
+
+    def _closing_call(self, fn, *args) -> bool:
+        """One call on the way out: never raises; True if it answered OK.
+
+        An ``fmi2Fatal`` answer marks the instance fatal (``_state`` "loaded":
+        nothing more is called on it, not even ``fmi2FreeInstance``).
+        """
+        if self._fatal:
+            self._state = "loaded"
+            return False
+        try:
+            fn(*args)
+            return True
+        except FMICallException as exc:
+            if exc.status == 4:  # fmi2Fatal
+                self._fatal, self._state = True, "loaded"
+        except Exception:  # noqa: BLE001 - closing must go on whatever the FMU says
+            pass
+        return False
 
     # -- values -----------------------------------------------------------------
     def vr(self, name: str) -> int:

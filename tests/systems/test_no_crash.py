@@ -3,12 +3,15 @@
 The heap tests run a child under ``PYTHONMALLOC=debug`` and ``MALLOC_CHECK_=3``:
 before the fix, a Python exception inside an FMU call freed the pythonfmu
 instance twice and the child died at exit (segfault or glibc abort) after
-printing a clean error.
+printing a clean error. ``MALLOC_CHECK_`` works only with glibc's
+``libc_malloc_debug.so.0`` preloaded (glibc 2.34 and later ignore it otherwise),
+so the children preload it where it is installed.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -44,9 +47,23 @@ CHILD = textwrap.dedent('''
 ''')
 
 
-def _child(*args: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PYTHONMALLOC="debug", MALLOC_CHECK_="3")
-    return subprocess.run([sys.executable, "-c", CHILD, *args], capture_output=True, text=True, timeout=300, env=env)
+# glibc's malloc debugging library: without it MALLOC_CHECK_ does nothing (glibc >= 2.34)
+MALLOC_DEBUG = next((p for p in ("/lib/x86_64-linux-gnu/libc_malloc_debug.so.0", "/usr/lib64/libc_malloc_debug.so.0",
+                                 "/lib64/libc_malloc_debug.so.0", "/usr/lib/libc_malloc_debug.so.0")
+                     if os.path.exists(p)), None)
+
+
+def heap_checked_env() -> dict[str, str]:
+    """The environment of a child whose heap misuse aborts it: CPython's and glibc's checks."""
+    env = dict(os.environ, PYTHONMALLOC="debug", MALLOC_CHECK_="3", MALLOC_PERTURB_="165")
+    if MALLOC_DEBUG:
+        env["LD_PRELOAD"] = " ".join(filter(None, [MALLOC_DEBUG, os.environ.get("LD_PRELOAD")]))
+    return env
+
+
+def _child(*args: str, code: str = CHILD) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=300,
+                          env=heap_checked_env())
 
 
 def test_an_exception_inside_an_rpo_fmu_is_an_error_not_a_heap_corruption(shipped):
@@ -113,3 +130,66 @@ def test_ctrl_c_during_start_up_is_an_interruption_not_an_fmu_error(shipped, tmp
                           timeout=300)
     # held over the call and raised by the master: not "fmi2Instantiate returned error: ... unknown error"
     assert proc.stdout.strip() == "interrupted:", proc.stdout + proc.stderr
+
+
+# Slave.close's own calls: a third-party pythonfmu FMU whose terminate raises answers fmi2Fatal there
+CLOSE_CHILD = textwrap.dedent('''
+    import sys
+    from pathlib import Path
+    import rpo.fmus._guard
+    rpo.fmus._guard.ENTRY_POINTS.clear()  # unguarded, as a third-party pythonfmu FMU
+    from rpo.fmus._expose import BlockFmu
+    from rpo.systems.master.slaves import Slave
+    from rpo.systems.structure import Component
+
+    def terminate(self):
+        raise RuntimeError("terminate failed")
+
+    def init(self, _init=BlockFmu.__init__, **kwargs):
+        _init(self, **kwargs)
+        self.log("queued by __init__")  # pythonfmu delivers it at the instance's next call
+
+    if sys.argv[2] == "terminate":
+        BlockFmu.terminate = terminate
+    else:
+        BlockFmu.__init__ = init
+    for _ in range(5):
+        s = Slave(Component(name="controller", fmu=Path(sys.argv[1])))
+        s.instantiate()
+        if sys.argv[2] == "terminate":
+            s.setup(0.0); s.enter_initialization(); s.exit_initialization(); s.do_step(0.0, 0.1)
+        s.close()
+        print(s._fatal, s.log[-1].split(chr(10))[0])
+''')
+
+
+def test_a_fatal_answer_while_closing_stops_the_calls_there(shipped, tmp_path):
+    fmu = shutil.copy2(shipped("truth_loop").component("controller").fmu, tmp_path)  # build/fmus may be rebuilt
+    proc = _child(str(fmu), "terminate", code=CLOSE_CHILD)
+    # was a segfault (SIGSEGV under these checks; often none in plain runs): fmi2FreeInstance after a fatal terminate
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    fatal = "True [fatal] Fatal py exception encountered: [terminate] PyObject_CallMethod"
+    assert proc.stdout.splitlines() == [fatal] * 5
+
+
+def test_messages_still_queued_are_delivered_before_fmi2_free_instance(shipped, tmp_path):
+    fmu = shutil.copy2(shipped("truth_loop").component("controller").fmu, tmp_path)
+    proc = _child(str(fmu), "init-log", code=CLOSE_CHILD)
+    # was a segfault in every run: pythonfmu's destructor sent the message through the logger it had freed
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.splitlines() == ["False [ok] queued by __init__"] * 5
+
+
+@pytest.mark.parametrize("run", range(2))
+def test_the_closed_loop_with_a_latency_ends_without_a_signal(shipped, tmp_path, run):
+    # the command line that once aborted at exit ("corrupted double-linked list", rc 134) after its summary
+    structure = shipped("proximity")
+    fmus = tmp_path / "fmus"
+    fmus.mkdir()
+    for comp in structure.components:
+        shutil.copy2(comp.fmu, fmus)
+    cmd = [sys.executable, "-m", "rpo.systems.cli", "run", "--fmu-dir", str(fmus), "--set", "estimator.latency_s=2.0",
+           "--stop-time", "10", "--no-progress", "--out", str(tmp_path / "out")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=heap_checked_env())
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert (tmp_path / "out" / "summary.json").is_file()
