@@ -49,3 +49,18 @@ def init_error():
             return str(exc)
         return ""
     return run
+
+
+@pytest.fixture(scope="session")
+def project_fmus() -> None:
+    """The project's FMUs in build/fmus, built (or rebuilt when stale) once.
+
+    The builders in ``rpo.systems.library`` check their connections against
+    the FMUs' model descriptions, so tests that call them need the FMUs even
+    on a fresh clone, whatever order the tests run in.
+    """
+    from rpo.systems.cli import ensure_fmus_built
+    from rpo.systems.library import SYSTEMS
+    from rpo.systems.ssp import read_system
+
+    ensure_fmus_built(read_system(SYSTEMS / "proximity.ssd"))

@@ -63,7 +63,7 @@ def test_fmpy_info_shows_units(built):
 
 @pytest.mark.parametrize("name, step", [("RpoCamera", 5.0), ("RpoEstimator", 0.2), ("RpoController", 0.1),
                                         ("RpoDynamics", 0.1)])
-def test_default_experiment_is_the_natural_step(built, name, step):
+def test_default_experiment_is_the_natural_step(built, name, step, project_fmus):
     from rpo.systems.library import proximity
 
     exp = read_model_description(str(built[name][0])).defaultExperiment

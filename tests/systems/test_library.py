@@ -8,6 +8,7 @@ from rpo.systems.library import BUILDERS, SYSTEMS
 from rpo.systems.ssp import read_system
 
 
+@pytest.mark.usefixtures("project_fmus")
 @pytest.mark.parametrize("name", sorted(BUILDERS))
 def test_committed_ssd_matches_its_builder(name):
     built = BUILDERS[name]()
