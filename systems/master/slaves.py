@@ -113,6 +113,9 @@ class Slave:
         ``fmi2FreeInstance`` destroys the instance's logger before the instance,
         whose destructor then sends what is queued through the freed logger
         (a segfault). Every other pythonfmu call delivers the queue first.
+
+        Then the library's pythonfmu state goes (:func:`end_pythonfmu_state`)
+        and the library is unloaded, also after a failed ``fmi2Instantiate``.
         """
         if self._fatal:
             self._state = "loaded"
@@ -127,11 +130,19 @@ class Slave:
             self._closing_call(self._fmu.getString, [])
         elif self._state != "loaded":
             self._closing_call(self._fmu.getReal, [])
+        freed = False
         try:
             if self._state != "loaded":
-                self._fmu.freeInstance()
+                self._fmu.fmi2FreeInstance(self._fmu.component)
+                freed = True
         except Exception:  # noqa: BLE001
             pass
+        end_pythonfmu_state(self._fmu.dll)
+        if freed or not self._fatal:  # a fatal instance stays allocated, and so does its library
+            try:
+                self._fmu.freeLibrary()
+            except Exception:  # noqa: BLE001
+                pass
         self._state = "closed"
         # pythonfmu puts each instance's resources folder at the head of sys.path and never
         # takes it out: a process that runs many FMUs would search hundreds of dead folders
@@ -225,6 +236,33 @@ class Slave:
             return FmuStepError(self.name, self.t, function, status, self.log)
         # ctypes / instantiate failures carry no FMI status
         return FmuStepError(self.name, self.t, function, "error", self.log + [str(exc)])
+
+
+def end_pythonfmu_state(dll: Any) -> None:
+    """Release a pythonfmu 0.7 library's interpreter state now, not at process exit.
+
+    Each pythonfmu library holds a static ``std::shared_ptr<PyState>``, made
+    by its first ``fmi2Instantiate``, and resets it in a function that runs
+    when the library is unloaded (``onLibraryUnload`` ->
+    ``finalizePythonInterpreter``). A library that is still loaded when the
+    process exits runs that function *after* the C++ static destructors,
+    which ``exit`` runs first: the reset then releases the shared_ptr's
+    control block a second time, freed memory whose contents decide whether
+    glibc aborts ("corrupted double-linked list", exit 134) or not. dlclose
+    does not unload the first FMU library that defines a C++ unique symbol
+    another library binds to (the camera's, which loads OpenCV and numba),
+    and an instance left after ``fmi2Fatal`` keeps its library loaded. So
+    the master calls the library's exported ``finalizePythonInterpreter``
+    itself, once the instance is gone (it only joins an idle thread and
+    frees the state; the exit-time call then finds the pointer empty). A
+    library without it (not pythonfmu) is left alone.
+    """
+    try:
+        finalize = dll.finalizePythonInterpreter
+    except AttributeError:
+        return
+    finalize.argtypes, finalize.restype = [], None
+    finalize()
 
 
 @contextmanager

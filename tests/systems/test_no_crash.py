@@ -193,3 +193,72 @@ def test_the_closed_loop_with_a_latency_ends_without_a_signal(shipped, tmp_path,
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=heap_checked_env())
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert (tmp_path / "out" / "summary.json").is_file()
+
+
+# After a run, which FMU libraries are still loaded, and does each still hold pythonfmu's static
+# std::shared_ptr<PyState>? Read from memory at the symbol's offset (the library is not stripped).
+STATE_CHILD = textwrap.dedent('''
+    import ctypes, struct, sys, tempfile, zipfile
+    from pathlib import Path
+    import rpo
+    import rpo.fmus._guard
+    if sys.argv[1] == "fatal":
+        rpo.fmus._guard.ENTRY_POINTS.clear()  # unguarded: pythonfmu's get_real raises into the wrapper
+
+    def symbol(data, name):
+        """st_value of a .symtab symbol of a 64-bit little-endian ELF image."""
+        shoff, = struct.unpack_from("<Q", data, 0x28)
+        shentsize, shnum = struct.unpack_from("<HH", data, 0x3A)
+        sections = [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize) for i in range(shnum)]
+        for _, kind, _, _, offset, size, link, _, _, entsize in sections:
+            if kind == 2:  # SHT_SYMTAB
+                strings = sections[link][4]
+                for k in range(size // entsize):
+                    name_at, _, _, _, value, _ = struct.unpack_from("<IBBHQQ", data, offset + k * entsize)
+                    if data[strings + name_at:data.index(b"\\0", strings + name_at)] == name:
+                        return value
+        raise LookupError(name)
+
+    def live_states(offset):
+        bases = {}
+        for line in open("/proc/self/maps"):
+            fields = line.split(None, 5)
+            if len(fields) == 6 and "rpo-fmu-" in fields[5] and int(fields[2], 16) == 0:
+                bases.setdefault(fields[5].strip(), int(fields[0].split("-")[0], 16))
+        return {path: ctypes.string_at(base + offset, 16) != bytes(16) for path, base in bases.items()}
+
+    structure = rpo.load_system("proximity")
+    with zipfile.ZipFile(structure.component("controller").fmu) as fmu:
+        binary = next(n for n in fmu.namelist() if n.startswith("binaries/linux64/"))
+        offset = symbol(fmu.read(binary), b"_ZN12_GLOBAL__N_17pyStateE")
+    if sys.argv[1] == "run":
+        with tempfile.TemporaryDirectory() as out:
+            rpo.run(structure, stop_time=2.0, out=out, progress=False)
+    else:  # an instance that answered fmi2Fatal stays allocated, and so does its library
+        from rpo.systems.errors import FmuStepError
+        from rpo.systems.master.slaves import Slave
+        slave = Slave(structure.component("controller"))
+        slave.instantiate(); slave.setup(0.0); slave.enter_initialization(); slave.exit_initialization()
+        try:
+            slave.get_typed("Real", [next(v.valueReference for v in slave.variables.values() if v.type != "Real")])
+        except FmuStepError as exc:
+            print(exc.status)
+        slave.close()
+    print(sorted((Path(p).name, live) for p, live in live_states(offset).items()))
+''')
+
+
+def test_no_fmu_library_still_loaded_holds_pythonfmu_state_at_exit(shipped, tmp_path):
+    # The abort at exit after a successful closed-loop run ("corrupted double-linked list", 1 run in 4):
+    # a pythonfmu library still loaded at exit resets its static shared_ptr<PyState> after exit() has run
+    # its destructor (valgrind: invalid read in finalizePythonInterpreter from _dl_fini, of a block freed by
+    # __run_exit_handlers), a second release of freed memory. The camera's library stays loaded after
+    # dlclose (a C++ unique symbol bound by a library its script loads), a fatal instance's library too.
+    shipped("proximity")
+    run = subprocess.run([sys.executable, "-c", STATE_CHILD, "run"], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    # (library, holds a PyState): loaded, and its state released (was True)
+    assert run.stdout.splitlines()[-1] == "[('RpoCamera.so (deleted)', False)]"
+    fatal = subprocess.run([sys.executable, "-c", STATE_CHILD, "fatal"], capture_output=True, text=True, timeout=300)
+    assert fatal.returncode == 0, fatal.stderr[-2000:]
+    assert fatal.stdout.splitlines()[-2:] == ["fatal", "[('RpoController.so (deleted)', False)]"]
