@@ -249,9 +249,10 @@ def end_pythonfmu_state(dll: Any) -> None:
     which ``exit`` runs first: the reset then releases the shared_ptr's
     control block a second time, freed memory whose contents decide whether
     glibc aborts ("corrupted double-linked list", exit 134) or not. dlclose
-    does not unload the first FMU library that defines a C++ unique symbol
-    another library binds to (the camera's, which loads OpenCV and numba),
-    and an instance left after ``fmi2Fatal`` keeps its library loaded. So
+    does not unload the first FMU library of a process: the later ones (the
+    same pythonfmu binary) bind to its C++ unique symbols (``STB_GNU_UNIQUE``
+    regex and make_shared statics), and glibc then keeps it to the end. An
+    instance left after ``fmi2Fatal`` keeps its library loaded too. So
     the master calls the library's exported ``finalizePythonInterpreter``
     itself, once the instance is gone (it only joins an idle thread and
     frees the state; the exit-time call then finds the pointer empty). A

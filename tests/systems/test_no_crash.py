@@ -252,8 +252,8 @@ def test_no_fmu_library_still_loaded_holds_pythonfmu_state_at_exit(shipped, tmp_
     # The abort at exit after a successful closed-loop run ("corrupted double-linked list", 1 run in 4):
     # a pythonfmu library still loaded at exit resets its static shared_ptr<PyState> after exit() has run
     # its destructor (valgrind: invalid read in finalizePythonInterpreter from _dl_fini, of a block freed by
-    # __run_exit_handlers), a second release of freed memory. The camera's library stays loaded after
-    # dlclose (a C++ unique symbol bound by a library its script loads), a fatal instance's library too.
+    # __run_exit_handlers), a second release of freed memory. The first FMU library (the camera's) stays
+    # loaded after dlclose (the later FMU libraries bind its C++ unique symbols), a fatal instance's too.
     shipped("proximity")
     run = subprocess.run([sys.executable, "-c", STATE_CHILD, "run"], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
