@@ -1,4 +1,4 @@
-"""Stereo camera FMU (5 s step): pose and sun in, base64 PNG images out."""
+"""Stereo camera FMU (5 s step): pose and sun in, lossless image text out (raw or PNG)."""
 
 from pythonfmu.default_experiment import DefaultExperiment
 

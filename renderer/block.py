@@ -6,9 +6,9 @@ call. ``initialize(t0, u)`` renders the first frame from the inputs at t0;
 reports it as **captured at t** (``t_capture = t``), available from
 ``t + dt`` on. In the systems its step is 5 s, so it renders once per 5 s.
 
-Images leave as ``String`` values: base64 PNG, 8-bit grey, lossless
-(:mod:`rpo.blocks.imagecodec`, ``cv2.imencode`` PNG level 1; about 2 ms per image
-to encode, see ``docs/renderer.md``). A target outside the field of view or
+Images leave as ``String`` values, 8-bit grey, lossless, in the codec the
+``image_codec`` parameter names (:mod:`rpo.blocks.imagecodec`: ``raw``, the
+default, or base64 ``png``; timings in ``bench/bench_codec.py``). A target outside the field of view or
 behind the cameras gives valid black images with ``target_in_fov`` False.
 """
 
@@ -16,7 +16,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from rpo.blocks.imagecodec import encode_image
+from rpo.blocks.errors import ParameterError
+from rpo.blocks.imagecodec import CODECS, encode_image
 from rpo.blocks.ports import Block, BlockSpec, Param, Port
 from rpo.blocks.scene.rig import StereoRig
 from rpo.blocks.scene.target import target_from_spec
@@ -25,15 +26,15 @@ from rpo.renderer.render import Renderer, StereoFrame
 
 SPEC = BlockSpec(
     name="camera",
-    doc="CPU stereo camera: renders the target (MLI, sun, Earth albedo) and outputs base64 PNG images.",
+    doc="CPU stereo camera: renders the target (MLI, sun, Earth albedo) and outputs lossless image text.",
     inputs=(
         Port("r_CT_C", "m", 3, "chaser->target position in {C}", default=(0.0, -18.0, 0.0)),
         Port("q_TC", "1", 4, "attitude of {T} relative to {C} (D_TC), scalar-last", default=(0.0, 0.0, 0.0, 1.0)),
         Port("sun_C", "1", 3, "unit vector toward the Sun in {C}", default=(0.0, 1.0, 0.0)),
     ),
     outputs=(
-        Port("img_left", "1", 1, "left image, base64 PNG, 8-bit grey", default="", kind="string"),
-        Port("img_right", "1", 1, "right image, base64 PNG, 8-bit grey", default="", kind="string"),
+        Port("img_left", "1", 1, "left image, 8-bit grey, lossless text (image_codec)", default="", kind="string"),
+        Port("img_right", "1", 1, "right image, 8-bit grey, lossless text (image_codec)", default="", kind="string"),
         Port("frame_count", "1", 1, "images taken so far (1 after initialisation)", default=0, kind="integer"),
         Port("t_capture", "s", 1, "capture time of the current images"),
         Port("target_in_fov", "1", 1, "target covers >= 1 pixel in both images", default=False, kind="boolean"),
@@ -49,6 +50,8 @@ SPEC = BlockSpec(
         Param("target", "1", 1, "", "target mesh file (OBJ/STL/GLB/PLY) in {T}; '' = default satellite",
               kind="string"),
         Param("target_scale", "1", 1, 1.0, "mesh file units -> m", positive=True),
+        Param("image_codec", "1", 1, "raw", "image text codec: 'raw' (header + base64 pixels, fast) or "
+              "'png' (base64 PNG, viewable); both lossless", kind="string"),
     ),
 )
 
@@ -72,6 +75,9 @@ class CameraBlock(Block):
         self.rig = StereoRig(p["width"], p["height"], p["hfov_deg"], p["baseline"])
         self.renderer = Renderer(target_from_spec(p["target"], p["target_scale"]), self.rig,
                                  Sensor(exposure=p["exposure"], read_noise=p["noise"], seed=p["seed"]))
+        if p["image_codec"] not in CODECS:
+            raise ParameterError(f"camera: image_codec must be one of {CODECS}, got {p['image_codec']!r}")
+        self.codec = p["image_codec"]
         self.frame_count = 0
         self.last_frame: StereoFrame | None = None
 
@@ -95,5 +101,5 @@ class CameraBlock(Block):
         frame = self.renderer.render(u["r_CT_C"], u["q_TC"], u["sun_C"], frame=self.frame_count)
         self.frame_count += 1
         self.last_frame = frame
-        return {"img_left": encode_image(frame.left), "img_right": encode_image(frame.right),
+        return {"img_left": encode_image(frame.left, self.codec), "img_right": encode_image(frame.right, self.codec),
                 "frame_count": self.frame_count, "t_capture": float(t), "target_in_fov": frame.in_fov}

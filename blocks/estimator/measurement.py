@@ -113,7 +113,7 @@ class MeasurementPipeline:
         t_capture : float
             Capture time [s].
         img_left, img_right : str or (H, W) uint8 ndarray
-            Encoded (base64 PNG) or decoded images.
+            Encoded (rpo.blocks.imagecodec text) or decoded images.
         q_TC_pred : (4,) ndarray
             Predicted quaternion {C}->{T} at ``t_capture``.
         r_CT_C_pred : (3,) ndarray

@@ -11,8 +11,8 @@ SPEC = BlockSpec(
     name="estimator",
     doc="Vision estimator: stereo -> front surface -> ICP -> position and attitude EKFs (eqs. 4-5).",
     inputs=(
-        Port("img_left", "1", 1, "left camera image, base64 PNG, 8-bit grey", default="", kind="string"),
-        Port("img_right", "1", 1, "right camera image, base64 PNG, 8-bit grey", default="", kind="string"),
+        Port("img_left", "1", 1, "left camera image, 8-bit grey, lossless text (rpo.blocks.imagecodec: raw or PNG)", default="", kind="string"),
+        Port("img_right", "1", 1, "right camera image, 8-bit grey, lossless text (rpo.blocks.imagecodec: raw or PNG)", default="", kind="string"),
         Port("frame_count", "1", 1, "camera frame counter; a change means a new pair", default=0, kind="integer"),
         Port("t_capture", "s", 1, "time the current pair was captured"),
         Port("q_CI", "1", 4, "chaser attitude q_CI ({I} -> {C}) from its own sensors, scalar-last", default=_Q0),

@@ -41,7 +41,7 @@ def test_step_captures_held_input_at_step_start(block):
 
 
 @pytest.mark.parametrize("params", [{"hfov_deg": 0.0}, {"hfov_deg": -35.0}, {"baseline": 0.0},
-                                    {"baseline": -0.4}, {"width": 0}])
+                                    {"baseline": -0.4}, {"width": 0}, {"image_codec": "jpeg"}])
 def test_bad_parameters_raise(params):
     with pytest.raises(ParameterError):
         CameraBlock(params)
@@ -71,3 +71,12 @@ def test_zero_sun_vector_renders_an_eclipse_not_an_error(block):
     on_target = lit.mask
     assert dark.left[on_target].mean() < 0.5 * lit.left[on_target].mean()  # Earth albedo only
     np.testing.assert_array_equal(dark.mask, lit.mask)  # same geometry
+
+
+def test_png_codec_carries_the_same_pixels_as_the_default_raw():
+    raw = CameraBlock({"seed": 4}).initialize(0.0, U0)
+    png = CameraBlock({"seed": 4, "image_codec": "png"}).initialize(0.0, U0)
+    assert raw["img_left"].startswith("rpoimg1:u8:480x640:") and not png["img_left"].startswith("rpoimg1:")
+    for side in ("img_left", "img_right"):
+        np.testing.assert_array_equal(decode_image(raw[side]), decode_image(png[side]))
+
