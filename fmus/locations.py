@@ -17,6 +17,7 @@ import os
 from pathlib import Path
 
 import rpo
+from rpo.renderer._jit import cache_dir  # the one cache root, shared with the numba kernels
 
 # the package root: the repository in a checkout, site-packages/rpo when installed
 REPO = Path(__file__).resolve().parent.parent
@@ -28,17 +29,6 @@ def in_checkout() -> bool:
     """True when the code runs from a source checkout (not from site-packages)."""
     # site-packages/rpo has the same folders but never the project file
     return (REPO / "pyproject.toml").is_file()
-
-
-def cache_dir() -> Path:
-    """The per-user cache root: ``$RPO_CACHE_DIR``, else ``~/.cache/rpo-cosim``.
-
-    The same root as the renderer's numba kernel cache (``rpo.renderer._jit``),
-    which keeps numba's files out of site-packages too.
-    """
-    if os.environ.get("RPO_CACHE_DIR"):
-        return Path(os.environ["RPO_CACHE_DIR"]).expanduser()
-    return Path.home() / ".cache" / "rpo-cosim"
 
 
 def fmu_dir(folder: str | Path | None = None) -> Path:

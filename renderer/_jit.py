@@ -27,8 +27,14 @@ _loaded: ModuleType | None = None
 
 
 def cache_dir() -> Path:
-    """The persistent user cache folder of rpo-cosim."""
-    return Path(os.environ.get("RPO_CACHE_DIR", Path.home() / ".cache" / "rpo-cosim"))
+    """The per-user cache root of rpo-cosim: ``$RPO_CACHE_DIR``, else ``~/.cache/rpo-cosim``.
+
+    The one definition: the numba kernels here and the built FMUs
+    (:mod:`rpo.fmus.locations`) share it.
+    """
+    if os.environ.get("RPO_CACHE_DIR"):
+        return Path(os.environ["RPO_CACHE_DIR"]).expanduser()
+    return Path.home() / ".cache" / "rpo-cosim"
 
 
 def _configure_numba() -> None:
