@@ -58,3 +58,25 @@ def image_grabbers(structure) -> list[ImageGrabber]:
 def grabbed_images(observers) -> dict[float, tuple[str, str]] | None:
     """The images of the first observer that kept any (``None`` without one)."""
     return next((o.images for o in observers if hasattr(o, "images")), None)
+
+
+def with_grabbed_images(report):
+    """The registry's writer for a report that draws the images grabbed during the run.
+
+    Parameters
+    ----------
+    report : callable
+        ``report(structure, result, out_dir, images)``, e.g.
+        :func:`rpo.systems.reports.proximity.proximity_report`.
+
+    Returns
+    -------
+    callable
+        ``write(structure, result, out_dir, observers=())``: ``report`` with the
+        images of the first observer that kept any (see :func:`grabbed_images`).
+    """
+    def write(structure, result, out_dir, observers=()):
+        return report(structure, result, out_dir, grabbed_images(observers))
+    write.__name__ = write.__qualname__ = f"{report.__name__}_with_images"
+    return write
+

@@ -15,7 +15,6 @@ import numpy as np
 from rpo.blocks.frames import angle_between, canonical
 from rpo.systems.reports.common import figure, reliable_count, save_figure, vector, write_summary
 from rpo.systems.reports.estimate import error_panels
-from rpo.systems.reports.images import grabbed_images
 
 CONVERGED_S = 20.0
 
@@ -92,23 +91,6 @@ def motion_report(structure, result, out_dir: Path, images: dict | None = None) 
         fig14(structure, s, images, out_dir / "fig7_icp_matches.png",
               title="Fig. 7: ICP on the image series, measured points (blue) and model points after ICP (red)")
     return summary
-
-
-def motion_estimation_report(structure, result, out_dir: Path, observers=()) -> None:
-    """The registered writer: :func:`motion_report` with the images the observers kept.
-
-    Parameters
-    ----------
-    structure : SystemStructure
-        The system run.
-    result : RunResult
-        Its recorded results.
-    out_dir : Path
-        Output folder.
-    observers : sequence, optional
-        The run's observers; the first with ``images`` gives Fig. 7.
-    """
-    motion_report(structure, result, out_dir, grabbed_images(observers))
 
 
 def _stats(x: np.ndarray) -> list[float]:

@@ -15,10 +15,9 @@ import numpy as np
 from rpo.blocks.frames import angle_between, dcm
 from rpo.systems.reports.common import figure, reliable_count, save_figure, vector, write_summary
 from rpo.systems.reports.estimate import estimate_vs_truth
-from rpo.systems.reports.images import grabbed_images
 from rpo.systems.reports.relative import SETTLE_S, chaser_in_T
 
-__all__ = ["SETTLE_S", "chaser_in_T", "errors", "proximity_report", "proximity_system_report"]
+__all__ = ["SETTLE_S", "chaser_in_T", "errors", "proximity_report"]
 
 
 def errors(samples: np.ndarray) -> dict[str, np.ndarray]:
@@ -79,23 +78,6 @@ def proximity_report(structure, result, out_dir: Path, images: dict | None = Non
 
         fig14(structure, s, images, out_dir / "fig14_images.png")
     return summary
-
-
-def proximity_system_report(structure, result, out_dir: Path, observers=()) -> None:
-    """The registered writer: :func:`proximity_report` with the images the observers kept.
-
-    Parameters
-    ----------
-    structure : SystemStructure
-        The system run.
-    result : RunResult
-        Its recorded results.
-    out_dir : Path
-        Output folder.
-    observers : sequence, optional
-        The run's observers; the first with ``images`` gives Fig. 14.
-    """
-    proximity_report(structure, result, out_dir, grabbed_images(observers))
 
 
 def fig11_figure(e: dict):

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from typing import Callable
 
 from rpo.systems.reports.free_drift import free_drift_report
-from rpo.systems.reports.images import image_grabbers
-from rpo.systems.reports.motion import motion_estimation_report
-from rpo.systems.reports.proximity import proximity_system_report
+from rpo.systems.reports.images import image_grabbers, with_grabbed_images
+from rpo.systems.reports.motion import motion_report
+from rpo.systems.reports.proximity import proximity_report
 from rpo.systems.reports.truth_loop import truth_loop_report
 
 
@@ -44,9 +44,9 @@ class Report:
 
 
 REPORTS: dict[str, Report] = {
-    "proximity": Report(proximity_system_report, image_grabbers),
-    "motion_estimation": Report(motion_estimation_report, image_grabbers),
-    "motion_estimation_long": Report(motion_estimation_report, image_grabbers),
+    "proximity": Report(with_grabbed_images(proximity_report), image_grabbers),
+    "motion_estimation": Report(with_grabbed_images(motion_report), image_grabbers),
+    "motion_estimation_long": Report(with_grabbed_images(motion_report), image_grabbers),
     "free_drift": Report(free_drift_report),
     "truth_loop": Report(truth_loop_report),
 }
