@@ -39,6 +39,23 @@ _HELD: dict[Path, list] = {}
 _HELD_GUARD = threading.Lock()
 
 
+def unusable_folder(folder: Path) -> str | None:
+    """Create ``folder`` if missing; why it cannot hold results, or ``None``.
+
+    The one check of an output folder: :func:`claim` and the master's
+    up-front :func:`rpo.systems.master.checks.check_out_dir` both use it.
+    """
+    if folder.exists() and not folder.is_dir():
+        return f"output folder {folder} is an existing file, not a folder"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"cannot create output folder {folder}: {exc.strerror or exc}"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"output folder {folder} is not writable"
+    return None
+
+
 @contextmanager
 def claim(folder: str | Path) -> Iterator[Path]:
     """Hold ``folder`` for one run; created if missing.
@@ -60,15 +77,9 @@ def claim(folder: str | Path) -> Iterator[Path]:
         file is a link.
     """
     folder = Path(folder)
-    # worded as rpo.systems.master.checks.check_out_dir, which the master runs too
-    if folder.exists() and not folder.is_dir():
-        raise OutputError(f"out: output folder {folder} is an existing file, not a folder")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"out: cannot create output folder {folder}: {exc.strerror or exc}") from None
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise OutputError(f"out: output folder {folder} is not writable")
+    problem = unusable_folder(folder)
+    if problem:
+        raise OutputError(f"out: {problem}")
     key, me = folder.resolve(), threading.get_ident()
     with _HELD_GUARD:
         held = _HELD.get(key)

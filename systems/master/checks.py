@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import math
 import numbers
-import os
 from pathlib import Path
 from typing import Any
 
 from rpo.systems.errors import SystemStructureError
 from rpo.systems.master.options import RunOptions
 from rpo.systems.master.scheduler import tick_count
+from rpo.systems.outputs import unusable_folder
 
 __all__ = ["run_grid", "check_manipulators", "check_out_dir"]
 
@@ -88,15 +88,9 @@ def check_out_dir(out_dir: str | Path | None) -> None:
     """
     if out_dir is None:
         return
-    path = Path(out_dir)
-    if path.exists() and not path.is_dir():
-        raise SystemStructureError(f"output folder {path} is an existing file, not a folder", "out")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SystemStructureError(f"cannot create output folder {path}: {exc.strerror or exc}", "out") from None
-    if not os.access(path, os.W_OK | os.X_OK):
-        raise SystemStructureError(f"output folder {path} is not writable", "out")
+    problem = unusable_folder(Path(out_dir))
+    if problem:
+        raise SystemStructureError(problem, "out")
 
 
 def _finite(value: Any) -> bool:
