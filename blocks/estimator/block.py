@@ -38,12 +38,15 @@ from rpo.blocks.estimator.spec import SPEC
 from rpo.blocks.estimator.stereo import StereoConfig
 from rpo.blocks.frames import canonical
 from rpo.blocks.ports import Block, coerce
+from rpo.blocks.scene.calibration import read_calibration
 from rpo.blocks.scene.rig import StereoRig
 from rpo.blocks.scene.target import target_from_spec
 
 
 def _configs(p: Mapping[str, Any]) -> tuple[StereoRig, StereoConfig, IcpConfig, ReliabilityConfig]:
-    rig = StereoRig(p["width"], p["height"], p["hfov_deg"], p["baseline"])
+    # a calibration file (a replay folder's) gives the rig its pairs were rectified onto
+    rig = read_calibration(p["calibration"]).rectified_rig() if p["calibration"] else \
+        StereoRig(p["width"], p["height"], p["hfov_deg"], p["baseline"])
     stereo = StereoConfig(window=p["stereo_window"], num_disparities=p["stereo_num_disparities"],
                           thin_fraction=p["stereo_thin_fraction"], max_points=p["stereo_max_points"], seed=p["seed"])
     icp = IcpConfig(max_iterations=p["icp_max_iterations"], tolerance=p["icp_tolerance"], variant=p["icp_variant"],

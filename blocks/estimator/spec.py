@@ -47,6 +47,8 @@ SPEC = BlockSpec(
         Param("height", "px", 1, 480, "image height (must match the camera)", kind="integer", lower=16),
         Param("hfov_deg", "deg", 1, 35.0, "horizontal field of view (must match the camera)", lower=1.0, upper=170.0),
         Param("baseline", "m", 1, 0.4, "stereo baseline along x_K (must match the camera)", positive=True),
+        Param("calibration", "1", 1, "", "stereo calibration file (OpenCV YAML/JSON, docs/images.md): its "
+              "rectified rig replaces width/height/hfov_deg/baseline; '' = use those", kind="string"),
         Param("target", "1", 1, "", "target mesh file in {T}, as the camera's; '' = default satellite",
               kind="string"),
         Param("target_scale", "1", 1, 1.0, "mesh file units to metres", positive=True),
