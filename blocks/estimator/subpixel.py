@@ -32,6 +32,18 @@ Minimising it exactly on every whole-pixel interval within +-``max_dev`` of
 d_BM gives the continuous SSD minimum; a refined value is kept only where its
 cost is below the cost at d_BM itself (same formula), so the refinement never
 makes a match worse by its own measure and never moves more than ``max_dev``.
+
+Where it applies (real images): on a real textured pair with ground truth
+(Middlebury motorcycle, ``skimage.data.stereo_motorcycle``) the continuous
+SSD minimum is a noisier estimator than BM's parabola on its x-Sobel SAD: applied
+everywhere it raised the median error 0.135 -> 0.206 px and the > 1 px rate
+5.1 -> 8.7 % (window 9). BM is only biased where it *locks*: a region whose
+disparities sit on whole pixels far more often than chance. So a pixel is
+refined only where (a) within ``lock_window`` of it at least ``lock_fraction``
+of BM's disparities lie within 1/16 px of a whole pixel (chance: 3/16, BM
+quantises to 1/16 px) and (b) the refined SSD is at most ``1 - min_gain`` of
+the SSD at d_BM (a V-shaped cost, not noise). Measured numbers in
+``docs/blocks/vision.md`` (sub-pixel on real pairs).
 """
 
 from __future__ import annotations
@@ -39,7 +51,13 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-__all__ = ["refine_disparity", "window_ssd"]
+__all__ = ["LOCK_FRACTION", "LOCK_WINDOW", "MIN_GAIN", "locked_share", "refine_disparity", "window_ssd"]
+
+#: Refinement gate (module docstring), chosen on the Middlebury motorcycle pair
+#: and the rendered paddle (docs/blocks/vision.md): neighbourhood side [px], least
+#: share of whole-pixel BM disparities (chance 3/16), least relative SSD drop.
+LOCK_WINDOW, LOCK_FRACTION, MIN_GAIN = 33, 0.4, 0.5
+_LOCK_TOL = 1.0 / 16.0 + 1e-3  # BM's 1/16 px steps: k and k +- 1/16 count as whole
 
 
 def _smooth(img: np.ndarray, sigma: float) -> np.ndarray:
@@ -115,9 +133,35 @@ def window_ssd(left: np.ndarray, right: np.ndarray, disp: np.ndarray, window: in
     return out
 
 
+def locked_share(disp: np.ndarray, lock_window: int = LOCK_WINDOW) -> np.ndarray:
+    """Share of BM's disparities within 1/16 px of a whole pixel, per neighbourhood.
+
+    Parameters
+    ----------
+    disp : (H, W) float ndarray
+        BM disparity [px] (multiples of 1/16), 0 where invalid.
+    lock_window : int
+        Side of the square neighbourhood [px].
+
+    Returns
+    -------
+    (H, W) float64 ndarray
+        Locked valid pixels / valid pixels in the neighbourhood (0 where none
+        is valid); about 3/16 where BM's fractions are uniform.
+    """
+    disp = np.asarray(disp, np.float64)
+    valid = disp > 0
+    frac = np.abs(disp - np.round(disp))
+    locked = (valid & (frac <= _LOCK_TOL)).astype(np.float64)
+    box = dict(ksize=(lock_window, lock_window), normalize=False, borderType=cv2.BORDER_CONSTANT)
+    n = cv2.boxFilter(valid.astype(np.float64), -1, **box)
+    return cv2.boxFilter(locked, -1, **box) / np.maximum(n, 1.0)
+
+
 def refine_disparity(left: np.ndarray, right: np.ndarray, disp: np.ndarray, window: int,
                      sigma: float = 1.0, max_dev: float = 1.0, dark: int = 0,
-                     pixels: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+                     pixels: tuple[np.ndarray, np.ndarray] | None = None,
+                     gate: tuple[int, float, float] | None = (LOCK_WINDOW, LOCK_FRACTION, MIN_GAIN)) -> np.ndarray:
     """Continuous window-SSD minimum within +-``max_dev`` of StereoBM's disparity.
 
     Parameters
@@ -140,6 +184,10 @@ def refine_disparity(left: np.ndarray, right: np.ndarray, disp: np.ndarray, wind
         Refine only these pixels (e.g. the ones kept after thinning: the
         cost is the gathering of the window sums, per pixel); default all
         pixels with a disparity.
+    gate : (lock_window, lock_fraction, min_gain), optional
+        Where refinement applies (module docstring): neighbourhood side [px],
+        least share of whole-pixel BM values, least relative SSD drop. None
+        refines every pixel whose SSD drops at all.
 
     Returns
     -------
@@ -184,6 +232,11 @@ def refine_disparity(left: np.ndarray, right: np.ndarray, disp: np.ndarray, wind
         at0 = k0[sel] == level  # the cost at BM's own value, same formula
         f0 = d0[sel[at0]] - level
         cost0[sel[at0]] = a[at0] + 2.0 * f0 * b[at0] + f0 * f0 * c[at0]
-    keep = best_cost < cost0
+    if gate is None:
+        keep = best_cost < cost0
+    else:
+        lock_window, lock_fraction, min_gain = gate
+        keep = (best_cost <= (1.0 - min_gain) * cost0) & (best_cost < cost0)
+        keep &= locked_share(disp, int(lock_window))[v, u] >= lock_fraction
     out[v[keep], u[keep]] = best_d[keep]
     return out

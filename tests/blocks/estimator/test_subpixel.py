@@ -36,7 +36,8 @@ def plane(request):
 def test_known_fractional_disparity_recovered(plane):
     d, left, right, interior = plane
     bm = disparity_map(left, right, BM_ONLY)
-    refined = refine_disparity(left, right, bm, BM_ONLY.window, dark=BM_ONLY.dark_threshold)
+    # gate=None: the minimiser itself, everywhere (the default gate leaves this unlocked texture to BM)
+    refined = refine_disparity(left, right, bm, BM_ONLY.window, dark=BM_ONLY.dark_threshold, gate=None)
     k = interior & (bm > 0)
     assert k.sum() > 10000  # ~17 000 interior pixels
     err = np.abs(refined[k] - d)
@@ -47,7 +48,7 @@ def test_known_fractional_disparity_recovered(plane):
 def test_refinement_lowers_cost_and_stays_within_one_pixel(plane):
     d, left, right, _ = plane
     bm = disparity_map(left, right, BM_ONLY)
-    refined = refine_disparity(left, right, bm, BM_ONLY.window, dark=BM_ONLY.dark_threshold)
+    refined = refine_disparity(left, right, bm, BM_ONLY.window, dark=BM_ONLY.dark_threshold, gate=None)
     np.testing.assert_array_equal(refined > 0, bm > 0)
     v = bm > 0
     assert np.all(np.abs(refined[v] - bm[v]) <= 1.0 + 1e-6)
