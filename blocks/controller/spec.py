@@ -29,7 +29,9 @@ DEFAULT_WP_T = _WP_T + [_WP_T[-1] + 1.0 * (i + 1) for i in range(N_WAYPOINTS - l
 DEFAULT_WP_R_T = list(np.ravel(_WP_R + [_A] * (N_WAYPOINTS - len(_WP_R))))
 
 #: Position law variants (parameter ``pos_law``).
-POS_LAW_PAPER, POS_LAW_VEL_FF, POS_LAW_ACC_FF = 0, 1, 2
+POS_LAW_PAPER, POS_LAW_VEL_FF, POS_LAW_ACC_FF, POS_LAW_SYNC_FF = 0, 1, 2, 3
+#: What an infeasible synchronised hold does (parameter ``sync_limit``).
+SYNC_REFUSE, SYNC_CLOSEST = 0, 1
 #: Attitude law variants (parameter ``att_law``).
 ATT_LAW_PAPER, ATT_LAW_LOS_RATE = 0, 1
 
@@ -56,6 +58,10 @@ SPEC = BlockSpec(
         Port("F_thr", "N", 6, "thruster forces (+X,-X,+Y,-Y,+Z,-Z), mean over the step"),
         Port("safe_mode", "1", 1, "true when the estimate was invalid or not finite: coast, gyro rate damping",
              default=False, kind="boolean"),
+        Port("sync_fraction", "1", 1, "synchronisation fraction s: 0 reference held in {R}, 1 fixed in {T}"),
+        Port("a_sync_req", "m/s2", 1, "acceleration of holding the current waypoint fixed in {T} (estimated rate)"),
+        Port("sync_feasible", "1", 1, "a_sync_req within the feed-forward share of the thrust",
+             default=True, kind="boolean"),
     ),
     params=(
         # The paper's chaser (Table 2): a 3.59 kg micro satellite.
@@ -89,8 +95,28 @@ SPEC = BlockSpec(
         Param("wp_r_T", "m", 3 * N_WAYPOINTS, DEFAULT_WP_R_T,
               "waypoint positions r_req_T in {T}, x,y,z per waypoint (first wp_n used)"),
         Param("pos_law", "1", 1, POS_LAW_ACC_FF,
-              "0: paper eqs. 6-9; 1: + guidance velocity in v_e; 2: 1 + reference-acceleration feedforward",
-              kind="integer", lower=0, upper=2),
+              "0: paper eqs. 6-9; 1: + guidance velocity in v_e; 2: 1 + reference-acceleration feedforward; "
+              "3: 2 + the Euler term w_dot x r (Euler's equations with I_T)",
+              kind="integer", lower=0, upper=3),
+        # Synchronised flight about a rotating target (issue 14, docs/control-design.md). Off by
+        # default: waypoints are then always fixed in {T}, the paper's behaviour.
+        Param("sync_on", "1", 1, False, "blend the reference between {R} (frozen) and {T} with sync_t",
+              kind="boolean"),
+        Param("sync_t", "s", 4, [0.0, 1.0, 1e9, 1e9 + 1.0],
+              "blend into synchronisation from/to, out of it from/to (used with sync_on)"),
+        Param("I_T", "kg m2", 9, [1300.0, 0, 0, 0, 1700.0, 0, 0, 0, 2000.0],
+              "target inertia in {T} for the Euler term and the feasibility check, row-major 3x3"),
+        Param("omega_IT_T_design", "rad/s", 3, [0.0, 0.0, 0.0],
+              "target rate the hold is checked for before the run (0: no check)"),
+        # Half the thrust for the feed-forward of the rotating reference: the reaching law's
+        # alpha_p m = 43 mN is only used far from the surface; near it the feedback needs little.
+        Param("ff_fraction", "1", 1, 0.5, "share of thr_F_max/m_C and T_max available to the synchronised hold",
+              lower=0.0, upper=1.0),
+        Param("sync_limit", "1", 1, SYNC_REFUSE,
+              "infeasible hold before the run: 0 refuse (one-line error); 1 fly the largest feasible fraction",
+              kind="integer", lower=0, upper=1),
+        Param("los_point_T", "m", 3, [0.0, 0.0, 0.0],
+              "point in {T} the boresight keeps on (0: the target's centre of mass; a docking axis point)"),
         Param("att_law", "1", 1, ATT_LAW_LOS_RATE,
               "0: paper eq. 16; 1: + line-of-sight rate in the rate reference", kind="integer", lower=0, upper=1),
     ),
