@@ -32,9 +32,8 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 from scipy.spatial.transform import Rotation
 
-from rpo.blocks.estimator.models import (
-    attitude_error_matrix, cw_discrete, omega_HI_H, propagate_attitude, van_loan,
-)
+from rpo.blocks.estimator.attitude_propagation import AttitudeModel
+from rpo.blocks.estimator.models import cw_discrete, omega_HI_H
 from rpo.blocks.frames import canonical, compose, inverse, skew
 
 
@@ -94,9 +93,21 @@ class PositionFilter:
         return self.kf.P
 
     def predict(self, dt: float, a_H: np.ndarray) -> None:
-        """Propagate over ``dt`` [s] with the chaser's specific force ``a_H`` [m/s^2] held."""
+        """Propagate over ``dt`` [s] with the chaser's specific force ``a_H`` [m/s^2] held.
+
+        The CW model is linear time-invariant: ``Phi, Gamma, Qd`` are cached per
+        ``dt`` (:func:`~rpo.blocks.estimator.models.cw_discrete`) and the
+        prediction is the same ``x = Phi x + Gamma a``, ``P = Phi P Phi^T + Qd``
+        as filterpy's ``KalmanFilter.predict``, written out: filterpy's
+        bookkeeping (prior copies, argument checks) costs ~20 us a call, four
+        times the maths, and this runs at every control step.
+        """
+        if dt <= 0.0:
+            return
         Phi, Gamma, Qd = cw_discrete(self.n, self.q_acc, float(dt))
-        self.kf.predict(u=np.asarray(a_H, dtype=float), B=Gamma, F=Phi, Q=Qd)
+        kf = self.kf
+        kf.x = Phi @ kf.x + Gamma @ a_H
+        kf.P = Phi @ kf.P @ Phi.T + Qd
 
     @staticmethod
     def H(D_CH: np.ndarray) -> np.ndarray:
@@ -178,11 +189,11 @@ class AttitudeFilter:
     """
 
     _H = np.hstack([np.eye(3), np.zeros((3, 3))])
-    _G = np.vstack([np.zeros((3, 3)), np.eye(3)])
 
     def __init__(self, I_T: np.ndarray, q_alpha: float) -> None:
         self.I_T = np.array(I_T, dtype=float)
         self.q_alpha = float(q_alpha)
+        self.model = AttitudeModel(self.I_T, self.q_alpha)
         self.q_TI = np.array([0.0, 0.0, 0.0, 1.0])
         self.omega_IT_T = np.zeros(3)
         self.kf = KalmanFilter(dim_x=6, dim_z=3)
@@ -202,13 +213,15 @@ class AttitudeFilter:
         return self.kf.P
 
     def predict(self, dt: float) -> None:
-        """Propagate the reference (Euler + kinematics) and the error covariance over ``dt`` [s]."""
+        """Propagate the reference (Euler + kinematics) and the error covariance over ``dt`` [s].
+
+        Both on the same sub-steps (:class:`~rpo.blocks.estimator.attitude_propagation.AttitudeModel`),
+        so a fast tumble over a long step keeps the covariance consistent; the
+        error mean stays zero between resets, so only ``P`` moves.
+        """
         if dt <= 0.0:
             return
-        A = attitude_error_matrix(self.omega_IT_T, self.I_T)
-        Phi, _, Qd = van_loan(A, np.zeros((6, 1)), self._G, self.q_alpha * np.eye(3), dt)
-        self.kf.predict(F=Phi, Q=Qd)  # the error mean stays zero between resets
-        self.q_TI, self.omega_IT_T = propagate_attitude(self.q_TI, self.omega_IT_T, self.I_T, dt)
+        self.q_TI, self.omega_IT_T, self.kf.P = self.model.propagate(self.q_TI, self.omega_IT_T, self.kf.P, dt)
 
     def predicted_q_TC(self, q_CI: np.ndarray) -> np.ndarray:
         """Predicted ``q_TC`` (``D_TC = D_TI D_CI^T``), eq. 5's ``Y_a(k+1|k)``."""

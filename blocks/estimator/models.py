@@ -17,7 +17,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from rpo.blocks.frames import quat_rate, skew
+from rpo.blocks.estimator.attitude_propagation import rk4_step
+from rpo.blocks.frames import skew
 
 
 def cw_matrices(n: float) -> tuple[np.ndarray, np.ndarray]:
@@ -175,10 +176,11 @@ def propagate_attitude(q_TI: np.ndarray, omega_IT_T: np.ndarray, I_T: np.ndarray
     """Propagate a torque-free rigid body over ``dt`` (the EKF reference).
 
     Classical fixed-step RK4 on ``(q_TI, omega_IT_T)`` with sub-steps of at
-    most ``max_angle`` rad of rotation: written out rather than calling
-    ``solve_ivp`` because it runs at every estimator step and the ~1 ms call
-    overhead of ``solve_ivp`` would dominate; at 0.02 rad per sub-step the
-    local error is ~1e-10 rad, far below any measurement noise.
+    most ``max_angle`` rad of rotation (the kernel the attitude filter uses,
+    :func:`rpo.blocks.estimator.attitude_propagation.rk4_step`): written out
+    rather than calling ``solve_ivp`` because it runs at every estimator step
+    and the ~1 ms call overhead of ``solve_ivp`` would dominate; at 0.02 rad
+    per sub-step the local error is ~1e-10 rad, far below any measurement noise.
 
     Parameters
     ----------
@@ -202,24 +204,16 @@ def propagate_attitude(q_TI: np.ndarray, omega_IT_T: np.ndarray, I_T: np.ndarray
     """
     if dt <= 0.0:
         return np.array(q_TI, dtype=float), np.array(omega_IT_T, dtype=float)
-    I_inv = np.linalg.inv(I_T)
+    I_T = np.asarray(I_T, dtype=float)
+    I_f = tuple(float(v) for v in I_T.ravel())
+    I_inv = tuple(float(v) for v in np.linalg.inv(I_T).ravel())
     n_sub = max(1, int(np.ceil(np.linalg.norm(omega_IT_T) * dt / max_angle)))
     h = dt / n_sub
-    q = np.array(q_TI, dtype=float)
-    w = np.array(omega_IT_T, dtype=float)
-
-    def f(q, w):
-        return quat_rate(q, w), euler_rhs(w, I_T, I_inv)
-
+    q = tuple(float(v) for v in q_TI)
+    w = tuple(float(v) for v in omega_IT_T)
     for _ in range(n_sub):
-        k1q, k1w = f(q, w)
-        k2q, k2w = f(q + 0.5 * h * k1q, w + 0.5 * h * k1w)
-        k3q, k3w = f(q + 0.5 * h * k2q, w + 0.5 * h * k2w)
-        k4q, k4w = f(q + h * k3q, w + h * k3w)
-        q = q + h / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
-        w = w + h / 6.0 * (k1w + 2 * k2w + 2 * k3w + k4w)
-        q = q / np.linalg.norm(q)
-    return q, w
+        q, w = rk4_step(q, w, h, I_f, I_inv)
+    return np.array(q), np.array(w)
 
 
 def attitude_error_matrix(omega_IT_T: np.ndarray, I_T: np.ndarray) -> np.ndarray:
