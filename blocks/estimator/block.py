@@ -18,8 +18,10 @@ Each step (the control rate, ~0.1-1 s):
 
 Bad data never raises: an empty, black, wrong-size or corrupt pair, an ICP
 failure or a gate rejection sets ``meas_reliable`` False and the filters
-coast. ``est_valid`` is False until the first reliable image and whenever a
-position or attitude standard deviation exceeds its validity bound.
+coast. ``est_valid`` is False until the first reliable image, whenever a
+position or attitude standard deviation exceeds its validity bound and while
+the track is not ``tracking`` (output ``track_state``: global acquisition at
+the start and after a track loss, :mod:`rpo.blocks.estimator.track`).
 """
 
 from __future__ import annotations
@@ -30,12 +32,14 @@ import numpy as np
 
 from rpo.blocks.constants import R_E, mean_motion
 from rpo.blocks.errors import ParameterError, PortError
+from rpo.blocks.estimator.acquisition import AcquisitionConfig
 from rpo.blocks.estimator.fusion import Fusion, FusionConfig
 from rpo.blocks.estimator.icp import IcpConfig
 from rpo.blocks.estimator.measurement import ImageMeasurement, MeasurementPipeline
 from rpo.blocks.estimator.reliability import ReliabilityConfig
 from rpo.blocks.estimator.spec import SPEC
 from rpo.blocks.estimator.stereo import StereoConfig
+from rpo.blocks.estimator.track import TRACKING, TrackConfig, TrackMonitor
 from rpo.blocks.frames import canonical
 from rpo.blocks.ports import Block, coerce
 from rpo.blocks.scene.calibration import read_calibration
@@ -47,7 +51,7 @@ def _configs(p: Mapping[str, Any]) -> tuple[StereoRig, StereoConfig, IcpConfig, 
     # a calibration file (a replay folder's) gives the rig its pairs were rectified onto
     rig = read_calibration(p["calibration"]).rectified_rig() if p["calibration"] else \
         StereoRig(p["width"], p["height"], p["hfov_deg"], p["baseline"])
-    stereo = StereoConfig(window=p["stereo_window"], num_disparities=p["stereo_num_disparities"],
+    stereo = StereoConfig(window=p["stereo_window"], num_disparities=p["stereo_num_disparities"] or 48,
                           thin_fraction=p["stereo_thin_fraction"], max_points=p["stereo_max_points"], seed=p["seed"])
     icp = IcpConfig(max_iterations=p["icp_max_iterations"], tolerance=p["icp_tolerance"], variant=p["icp_variant"],
                     max_rotation_deg=p["icp_max_rotation_deg"], max_translation=p["icp_max_translation"])
@@ -82,8 +86,11 @@ class VisionEstimatorBlock(Block):
         if not (np.allclose(I_T, I_T.T) and np.all(np.linalg.eigvalsh(I_T) > 0)):
             raise ParameterError(f"block estimator: I_T must be symmetric positive definite, got {I_T.tolist()}")
         self.model = target_from_spec(p["target"], p["target_scale"])
-        self.pipeline = MeasurementPipeline(self.model, self.rig, stereo, icp, rel, p["n_model_samples"],
-                                            p["n_front_points"], p["use_roi"], p["seed"])
+        self.pipeline = MeasurementPipeline(
+            self.model, self.rig, stereo, icp, rel, p["n_model_samples"], p["n_front_points"], p["use_roi"],
+            p["seed"], auto_disparities=p["stereo_num_disparities"] == 0,
+            acquisition=AcquisitionConfig(ambiguity_ratio=p["acquisition_ambiguity_ratio"]))
+        self.track_config = TrackConfig(p["acquisition"], p["track_loss_unreliable"], p["track_blackout_s"])
         D_CK = self.rig.D_KC.T
         self.fusion_config = FusionConfig(
             n=mean_motion(R_E + p["altitude_m"]), m_C=p["m_C"], I_T=I_T, q_acc=p["q_acc"], q_alpha=p["q_alpha"],
@@ -99,6 +106,7 @@ class VisionEstimatorBlock(Block):
         """Reset the filters (uninitialised) and look at the pair present at ``t0``."""
         self.fusion = Fusion(self.fusion_config)
         self.fusion.start(t0)
+        self.track = TrackMonitor(self.track_config)
         self.last_frame_count = 0  # the camera's frame_count of the last pair measured (0: none yet)
         self.pending: list[ImageMeasurement] = []
         self.last_measurement: ImageMeasurement | None = None
@@ -140,6 +148,7 @@ class VisionEstimatorBlock(Block):
         while self.pending and self.pending[0].t_capture + self.params["latency_s"] <= release:
             m = self.pending.pop(0)
             verdict = self.fusion.fuse(m)
+            self.track.on_fused(m.kind, verdict.reliable, verdict.reason)
             self.last_measurement, self.reliable, self.images = m, verdict.reliable, self.images + 1
             self.last_reason = verdict.reason
 
@@ -160,16 +169,26 @@ class VisionEstimatorBlock(Block):
             t_cap = t  # an unusable capture time: the pair is taken as captured now
             inputs_ok = False
         r_pred, q_pred = self.fusion.predicted_pose(t_cap, self.params["r_CT_C0"], self.q_TC0)
+        how = self.track.on_image(t_cap)
         if not inputs_ok:
-            return ImageMeasurement(t_cap, False, "non-finite or invalid input at the image", r_pred, q_pred)
-        return self.pipeline.measure(t_cap, u["img_left"], u["img_right"], q_pred, r_pred)
+            return ImageMeasurement(t_cap, False, "non-finite or invalid input at the image", r_pred, q_pred,
+                                    kind="acquire" if how == "acquire" else "track")
+        if how == "acquire":
+            return self.pipeline.acquire(t_cap, u["img_left"], u["img_right"], q_pred, r_pred)
+        m = self.pipeline.measure(t_cap, u["img_left"], u["img_right"], q_pred, r_pred)
+        if how == "rate" and not self.fusion.would_pass(m):
+            # the rate guessed at the acquisition did not predict this image (a fast tumble): acquire it too
+            fix = self.pipeline.acquire(t_cap, u["img_left"], u["img_right"], q_pred, r_pred, kind="rate")
+            return fix if fix.ok else m
+        return m
 
     def _outputs(self) -> dict[str, Any]:
         p = self.params
         if self.fusion.initialized:
             out = self.fusion.outputs()
             sd = np.sqrt(np.maximum(out["P_diag"], 0.0))
-            valid = bool(np.all(sd[:3] <= p["valid_sigma_r"]) and np.all(sd[6:9] <= p["valid_sigma_att"]))
+            valid = bool(np.all(sd[:3] <= p["valid_sigma_r"]) and np.all(sd[6:9] <= p["valid_sigma_att"])
+                         and self.track.state == TRACKING)
             out["q_TC_est"] = canonical(out["q_TC_est"])
         else:
             out = {"r_CT_C_est": np.array(p["r_CT_C0"], float), "v_TC_C_est": np.zeros(3),
@@ -182,7 +201,8 @@ class VisionEstimatorBlock(Block):
         out.update(est_valid=valid, meas_reliable=bool(self.reliable),
                    n_points=int(m.n_points) if m else 0, n_model_points=int(m.n_model_points) if m else 0,
                    icp_residual=float(m.residual) if finite else -1.0,
-                   icp_iterations=int(m.iterations) if m else 0, images_processed=int(self.images))
+                   icp_iterations=int(m.iterations) if m else 0, images_processed=int(self.images),
+                   track_state=int(self.track.state))
         return out
 
     @property

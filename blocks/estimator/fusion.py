@@ -71,6 +71,17 @@ def _D_CH(q_CI: np.ndarray, q_HI: np.ndarray) -> np.ndarray:
     return dcm(q_CI) @ dcm(q_HI).T  # D_CH = D_CI D_HI^T
 
 
+def rate_from_fix(q_TI_1: np.ndarray, q_TI_2: np.ndarray, dt: float) -> np.ndarray:
+    """Mean body rate omega_IT_T [rad/s] turning attitude ``q_TI_1`` into ``q_TI_2`` in ``dt`` [s].
+
+    ``dD_TI/dt = -[omega x] D_TI``, so for a constant rate
+    ``D_TI(2) = exp(-[omega x] dt) D_TI(1)``; unique while the rotation over
+    ``dt`` is under 180 deg (10 deg/s per axis over 5 s: 87 deg).
+    """
+    D_21 = dcm(q_TI_2) @ dcm(q_TI_1).T
+    return -Rotation.from_matrix(D_21).as_rotvec() / float(dt)
+
+
 class Fusion:
     """Position and attitude filters with history, gating and re-initialisation."""
 
@@ -85,6 +96,7 @@ class Fusion:
         self.q_CI = np.array([0.0, 0.0, 0.0, 1.0])
         self.q_HI = np.array([0.0, 0.0, 0.0, 1.0])
         self.a_H = np.zeros(3)
+        self.fix: tuple[float, np.ndarray] | None = None  # (t_capture, q_TI) of the last acquired attitude
 
     def start(self, t0: float) -> None:
         """Start the time line at ``t0`` [s]."""
@@ -154,7 +166,13 @@ class Fusion:
 
     # -- fusing one released measurement ----------------------------------
     def fuse(self, m: ImageMeasurement) -> Classification:
-        """Gate and fuse (or initialise from) one measurement at its capture time."""
+        """Gate and fuse (or initialise from) one measurement at its capture time.
+
+        An acquired measurement (``m.kind == "acquire"``) re-initialises the
+        pose, keeping the filters' velocity and rate estimates when they run;
+        one acquired to fix the rate (``"rate"``) re-initialises with the rate
+        from the last acquired attitude (:meth:`rate_from_fix`).
+        """
         if not m.ok:
             return Classification(False, m.reason)
         k = self._locate(m.t_capture)
@@ -164,9 +182,17 @@ class Fusion:
         D_CH = _D_CH(q_CI, q_HI)
         q_TI = canonical((Rotation.from_quat(m.q_TC) * Rotation.from_quat(q_CI)).as_quat())  # D_TI = D_TC D_CI
         usable = k is None or self.history[k].pos is not None
-        if self.initialized and usable:
+        running = self.initialized and usable
+        if running:
             now = (self.pos.snapshot(), self.att.snapshot())
             self._go_to(m.t_capture, k)
+        if m.kind in ("acquire", "rate") or not running:
+            rates = self._rates(m, q_TI, running)
+            verdict = Classification(True, f"ok (initialised{', acquired' if m.kind != 'track' else ''})")
+            self._initialize(m, D_CH, q_TI, rates)
+            if m.kind != "track":
+                self.fix = (m.t_capture, q_TI)
+        else:
             ip = self.pos.innovation(m.r_CT_C, D_CH, self.cfg.R_r_C)
             ia = self.att.innovation(q_TI, self.cfg.R_att)
             verdict = classify_gate(ip.nis, ia.nis, self.cfg.reliability)
@@ -182,17 +208,48 @@ class Fusion:
                 self.pos.update(m.r_CT_C, D_CH, self.cfg.R_r_C)
                 self.att.update(q_TI, self.cfg.R_att)
                 self.rejections = 0
-        else:
-            verdict = Classification(True, "ok (initialised)")
-            self._initialize(m, D_CH, q_TI)
         self._replay(m.t_capture, k)
         return verdict
 
-    def _initialize(self, m: ImageMeasurement, D_CH: np.ndarray, q_TI: np.ndarray) -> None:
+    def would_pass(self, m: ImageMeasurement) -> bool:
+        """Whether a measurement would pass the gates now (nothing changes).
+
+        True before initialisation (the first measurement initialises).
+        """
+        k = self._locate(m.t_capture)
+        if not m.ok or not self.initialized or (k is not None and self.history[k].pos is None):
+            return bool(m.ok)
+        q_CI, q_HI = self._inputs_at(k)
+        q_TI = canonical((Rotation.from_quat(m.q_TC) * Rotation.from_quat(q_CI)).as_quat())
+        now = (self.pos.snapshot(), self.att.snapshot())
+        self._go_to(m.t_capture, k)
+        ip = self.pos.innovation(m.r_CT_C, _D_CH(q_CI, q_HI), self.cfg.R_r_C)
+        ia = self.att.innovation(q_TI, self.cfg.R_att)
+        self.pos.restore(now[0])
+        self.att.restore(now[1])
+        return classify_gate(ip.nis, ia.nis, self.cfg.reliability).reliable
+
+    def _rates(self, m: ImageMeasurement, q_TI: np.ndarray, running: bool) -> tuple | None:
+        """(v_TC_H, P_vv, omega_IT_T, P_ww) to initialise with; None: the guesses."""
+        if m.kind == "rate" and self.fix is not None and m.t_capture > self.fix[0] + 1e-6:
+            dt = m.t_capture - self.fix[0]
+            omega = rate_from_fix(self.fix[1], q_TI, dt)
+            # two attitude measurements dt apart: the difference's noise over dt
+            P_ww = 2.0 * self.cfg.R_att / dt**2
+            v, P_vv = (self.pos.x[3:], self.pos.P[3:, 3:]) if running else (self.cfg.v_TC_H0,
+                                                                             self.cfg.sigma_v0**2 * np.eye(3))
+            return v, P_vv, omega, P_ww
+        if m.kind == "acquire" and running:  # re-acquired: the rates survive a lost pose
+            return self.pos.x[3:], self.pos.P[3:, 3:], self.att.omega_IT_T.copy(), self.att.P[3:, 3:]
+        return None
+
+    def _initialize(self, m: ImageMeasurement, D_CH: np.ndarray, q_TI: np.ndarray, rates: tuple | None = None) -> None:
         c = self.cfg
         P_r = D_CH.T @ c.R_r_C @ D_CH
-        self.pos.initialize(-D_CH.T @ m.r_CT_C, c.v_TC_H0, block_diag(P_r, c.sigma_v0**2 * np.eye(3)))
-        self.att.initialize(q_TI, c.omega_IT_T0, block_diag(c.R_att, c.sigma_omega0**2 * np.eye(3)))
+        v, P_vv, omega, P_ww = rates if rates is not None else (
+            c.v_TC_H0, c.sigma_v0**2 * np.eye(3), c.omega_IT_T0, c.sigma_omega0**2 * np.eye(3))
+        self.pos.initialize(-D_CH.T @ m.r_CT_C, np.array(v, float), block_diag(P_r, P_vv))
+        self.att.initialize(q_TI, np.array(omega, float), block_diag(c.R_att, P_ww))
         self.initialized = True
         self.rejections = 0
 

@@ -11,17 +11,19 @@ from __future__ import annotations
 
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Iterator
 
 import numpy as np
 
 from rpo.blocks.errors import PortError
+from rpo.blocks.estimator.acquisition import Acquisition, AcquisitionConfig
 from rpo.blocks.estimator.front_surface import FrontSurface, FrontSurfaceModel
 from rpo.blocks.estimator.icp import IcpConfig, IcpResult
 from rpo.blocks.estimator.registration import register
 from rpo.blocks.estimator.reliability import ReliabilityConfig, classify_icp
 from rpo.blocks.estimator.stereo import StereoConfig, StereoResult, stereo_points
+from rpo.blocks.estimator.stereo_roi import disparities_for, nearest_depth
 from rpo.blocks.imagecodec import decode_image
 
 
@@ -46,7 +48,12 @@ class ImageMeasurement:
     residual : float
         ICP RMS residual [m], NaN if ICP did not run.
     timings_ms : dict
-        Wall time of ``decode``, ``front_surface``, ``stereo``, ``icp`` [ms].
+        Wall time of ``decode``, ``front_surface``, ``stereo``, ``icp`` [ms]
+        (and ``acquisition`` for an acquired image).
+    kind : str
+        How it was measured: ``"track"`` (from the prediction), ``"acquire"``
+        (global acquisition) or ``"rate"`` (acquired to fix the rate,
+        :mod:`rpo.blocks.estimator.track`).
     """
 
     t_capture: float
@@ -59,6 +66,7 @@ class ImageMeasurement:
     iterations: int = 0
     residual: float = float("nan")
     timings_ms: dict = field(default_factory=dict)
+    kind: str = "track"
 
 
 class MeasurementPipeline:
@@ -82,14 +90,24 @@ class MeasurementPipeline:
         Match only the predicted target region of the left image.
     seed : int
         Seed of the model sampling.
+    auto_disparities : bool
+        Size the disparity search of each image from the predicted range
+        (:func:`rpo.blocks.estimator.stereo_roi.disparities_for`) instead of
+        ``stereo.num_disparities``.
+    acquisition : AcquisitionConfig
+        Parameters of the global acquisition (:meth:`acquire`).
     """
 
     def __init__(self, model: Any, rig: Any, stereo: StereoConfig, icp_config: IcpConfig,
                  reliability: ReliabilityConfig, n_model_samples: int = 30000, n_model_points: int = 1000,
-                 use_roi: bool = True, seed: int = 0) -> None:
+                 use_roi: bool = True, seed: int = 0, auto_disparities: bool = False,
+                 acquisition: AcquisitionConfig = AcquisitionConfig()) -> None:
         self.rig, self.stereo, self.icp_config, self.reliability = rig, stereo, icp_config, reliability
         self.front = FrontSurfaceModel(model, n_model_samples, seed=seed)
         self.n_model_points, self.use_roi, self.seed = int(n_model_points), bool(use_roi), int(seed)
+        self.auto_disparities = bool(auto_disparities)
+        self.radius = float(np.linalg.norm(self.front.vertices_T, axis=1).max())  # [m] about the {T} origin
+        self.acquisition = Acquisition(model, rig, icp_config, self.front, acquisition, seed)
 
     def decode(self, img_left: Any, img_right: Any) -> tuple[np.ndarray, np.ndarray]:
         """Both images as (height, width) uint8 arrays; PortError naming the problem."""
@@ -148,7 +166,7 @@ class MeasurementPipeline:
             return failed(f"no model surface visible at the predicted pose ({surf.n_points} points)")
         try:
             with _stopwatch(ms, "stereo"):
-                st = self.match(left, right, surf)
+                st = self.match(left, right, surf, self.nearest_depth(q0, r0))
         except PortError as exc:
             return failed(f"bad image: {exc}")
         counts = dict(n_points=st.n_points, n_model_points=surf.n_points)
@@ -177,22 +195,85 @@ class MeasurementPipeline:
         """
         return self.front.visible(q_TC, r_CT_C, self.rig, self.n_model_points, seed=self.seed)
 
-    def match(self, left: np.ndarray, right: np.ndarray, surface: FrontSurface) -> StereoResult:
+    def nearest_depth(self, q_TC: np.ndarray, r_CT_C: np.ndarray) -> float:
+        """Depth z_K of the target's nearest vertex at a pose [m] (sizes the disparity search).
+
+        Parameters
+        ----------
+        q_TC : (4,) ndarray
+            Quaternion {C}->{T}, scalar-last.
+        r_CT_C : (3,) ndarray
+            Chaser->target position in {C} [m].
+        """
+        return nearest_depth(self.front.vertices_T, q_TC, r_CT_C, self.rig)
+
+    def match(self, left: np.ndarray, right: np.ndarray, surface: FrontSurface | None,
+              z_near: float | None = None) -> StereoResult:
         """Stereo points of a decoded pair, in the surface's image region when ``use_roi``.
 
         Parameters
         ----------
         left, right : (H, W) uint8 ndarray
             Decoded left and right images.
-        surface : FrontSurface
-            Front surface at the predicted pose (its ``roi`` bounds the matching).
+        surface : FrontSurface or None
+            Front surface at the predicted pose (its ``roi`` bounds the
+            matching); None matches the whole image.
+        z_near : float, optional
+            Predicted depth of the target's nearest point [m]: with
+            ``auto_disparities`` it sizes the disparity search.
 
         Returns
         -------
         StereoResult
             Points in {C} [m]; PortError propagates for unusable images.
         """
-        return stereo_points(left, right, self.rig, self.stereo, roi=surface.roi if self.use_roi else None)
+        config = self.stereo
+        if self.auto_disparities and z_near is not None:
+            config = replace(config, num_disparities=disparities_for(z_near, self.rig))
+        roi = surface.roi if self.use_roi and surface is not None else None
+        return stereo_points(left, right, self.rig, config, roi=roi)
+
+    def acquire(self, t_capture: float, img_left: Any, img_right: Any, q_TC_prior: np.ndarray,
+                r_CT_C_prior: np.ndarray, kind: str = "acquire") -> ImageMeasurement:
+        """Measure a pair with no trusted prior: global acquisition, then :meth:`measure`.
+
+        Parameters
+        ----------
+        t_capture : float
+            Capture time [s].
+        img_left, img_right : str or (H, W) uint8 ndarray
+            Encoded or decoded images.
+        q_TC_prior : (4,) ndarray
+            Prior quaternion {C}->{T} (one hypothesis among those covering SO(3)).
+        r_CT_C_prior : (3,) ndarray
+            Prior position in {C} [m]: only its range is used, to size the
+            disparity search (the position comes from the stereo points).
+        kind : str
+            Recorded in the measurement (``"acquire"`` or ``"rate"``).
+
+        Returns
+        -------
+        ImageMeasurement
+            The tracking measurement from the acquired pose, or ``ok=False``
+            with the acquisition's reason (ambiguous, too few points).
+        """
+        q0, r0 = np.asarray(q_TC_prior, float), np.asarray(r_CT_C_prior, float)
+        ms: dict[str, float] = {}
+        try:
+            with _stopwatch(ms, "acquisition"):
+                left, right = self.decode(img_left, img_right)
+                # the prior range may be metres off: search from 3 m nearer than its nearest point
+                z_near = max(float(np.linalg.norm(r0)) - self.radius - 3.0, 1.0)
+                st = self.match(left, right, None, z_near if self.auto_disparities else None)
+                found = self.acquisition.acquire(st.points_C, q0, r0)
+        except PortError as exc:
+            return ImageMeasurement(t_capture, False, f"bad image: {exc}", r0.copy(), q0.copy(), timings_ms=ms,
+                                    kind=kind)
+        if not found.ok:
+            return ImageMeasurement(t_capture, False, f"acquisition: {found.reason}", found.r_CT_C.copy(),
+                                    found.q_TC.copy(), n_points=st.n_points, timings_ms=ms, kind=kind)
+        m = self.measure(t_capture, left, right, found.q_TC, found.r_CT_C)
+        return replace(m, kind=kind, timings_ms={**ms, **m.timings_ms})
 
     def register_points(self, points_C: np.ndarray, q_TC: np.ndarray, r_CT_C: np.ndarray,
                         surface: FrontSurface) -> IcpResult:

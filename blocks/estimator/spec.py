@@ -26,8 +26,10 @@ SPEC = BlockSpec(
         Port("q_TC_est", "1", 4, "estimated relative attitude q_TC ({C} -> {T}), scalar-last, w >= 0",
              default=_Q0),
         Port("omega_IT_T_est", "rad/s", 3, "estimated target angular velocity relative to {I}, in {T}"),
-        Port("est_valid", "1", 1, "filters initialised and covariance within the validity bounds",
-             default=False, kind="boolean"),
+        Port("est_valid", "1", 1, "tracking (track_state 2), filters initialised and covariance within the "
+             "validity bounds", default=False, kind="boolean"),
+        Port("track_state", "1", 1, "0 lost (acquisition found no unambiguous pose), 1 acquiring, 2 tracking",
+             default=1, kind="integer"),
         Port("meas_reliable", "1", 1, "the latest released image measurement was reliable and fused",
              default=False, kind="boolean"),
         Port("n_points", "1", 1, "measured stereo points given to ICP (latest image)", default=0, kind="integer"),
@@ -87,11 +89,20 @@ SPEC = BlockSpec(
         Param("valid_sigma_r", "m", 1, 1.0, "est_valid only while every position std is below this", positive=True),
         Param("valid_sigma_att", "rad", 1, 0.2, "est_valid only while every attitude std is below this",
               positive=True),
+        # acquisition and track loss (rpo.blocks.estimator.acquisition, .track)
+        Param("acquisition", "1", 1, True, "global pose acquisition over SO(3) at the start and after a track "
+              "loss (False: track from the prior r_CT_C0, q_TC0 only, the paper)", kind="boolean"),
+        Param("acquisition_ambiguity_ratio", "1", 1, 1.5, "an acquired pose needs the second-best distinct pose "
+              "to score this many times worse, else the view is ambiguous", lower=1.0),
+        Param("track_loss_unreliable", "1", 1, 4, "consecutive unreliable images that lose the track",
+              kind="integer", lower=1),
+        Param("track_blackout_s", "s", 1, 20.0, "a gap between images longer than this loses the track",
+              positive=True),
         Param("latency_s", "s", 1, 0.0, "an image's estimate is fused latency_s after t_capture", lower=0.0),
         # stereo, front surface, ICP
         Param("stereo_window", "px", 1, 17, "SAD window side (eq. 1)", kind="integer", lower=5, upper=51),
-        Param("stereo_num_disparities", "px", 1, 48, "disparity search range, multiple of 16", kind="integer",
-              lower=16),
+        Param("stereo_num_disparities", "px", 1, 0, "disparity search range, multiple of 16; 0: sized per image "
+              "from the predicted range (5-50 m)", kind="integer", lower=0),
         Param("stereo_thin_fraction", "1", 1, 1.0 / 30.0, "fraction of stereo points kept (paper 1/30)",
               positive=True, upper=1.0),
         Param("stereo_max_points", "1", 1, 2000, "stereo point budget after thinning", kind="integer", lower=0),

@@ -7,7 +7,65 @@ search and the left-right check look at.
 
 from __future__ import annotations
 
+import math
 from typing import Any
+
+import numpy as np
+
+from rpo.blocks.frames import dcm
+
+#: Largest disparity search the range sizing asks for [px] (a 5 m range at the
+#: default rig needs about 100 px; StereoBM leaves the leftmost columns unmatched).
+MAX_DISPARITIES = 256
+#: Margin on the predicted largest disparity: the prediction's range error.
+DISPARITY_MARGIN = 1.2
+
+
+def nearest_depth(vertices_T: np.ndarray, q_TC: np.ndarray, r_CT_C: np.ndarray, rig: Any) -> float:
+    """Depth z_K of the target's nearest vertex at a pose [m] (inf if none is in front).
+
+    Parameters
+    ----------
+    vertices_T : (n, 3) ndarray
+        Model vertices in {T} [m].
+    q_TC : (4,) ndarray
+        Quaternion {C}->{T}, scalar-last.
+    r_CT_C : (3,) ndarray
+        Chaser->target position in {C} [m].
+    rig : StereoRig
+        Camera geometry (``D_KC``).
+    """
+    p_C = np.asarray(vertices_T, float) @ dcm(q_TC) + np.asarray(r_CT_C, float)  # D_CT X_T = X_T @ D_TC
+    z = p_C @ np.asarray(rig.D_KC, float)[2]
+    z = z[z > 0.0]
+    return float(z.min()) if z.size else math.inf
+
+
+def disparities_for(z_near: float, rig: Any, margin: float = DISPARITY_MARGIN,
+                    largest: int = MAX_DISPARITIES) -> int:
+    """StereoBM's ``num_disparities`` for a target whose nearest point is at depth ``z_near``.
+
+    Parameters
+    ----------
+    z_near : float
+        Predicted depth of the nearest target point [m].
+    rig : StereoRig
+        Camera geometry (disparity ``d = fx b / z``).
+    margin : float
+        Factor on the largest predicted disparity (prediction error).
+    largest : int
+        Upper clamp [px], a multiple of 16.
+
+    Returns
+    -------
+    int
+        ``margin fx b / z_near`` rounded up to a multiple of 16, in [16, largest].
+    """
+    if not z_near > 0.0:
+        return largest
+    d = margin * rig.fx * rig.baseline / z_near
+    return int(min(max(16 * math.ceil(d / 16.0), 16), largest)) if math.isfinite(d) else 16
+
 
 
 def crop_slices(roi: Any, config: Any, shape: tuple[int, int]) -> tuple | None:

@@ -27,7 +27,7 @@ def test_measure_is_its_stages_in_order(setup):
     assert m.ok, m.reason
     assert list(m.timings_ms) == ["decode", "front_surface", "stereo", "icp"]
     surf = pipe.front_surface(q0, r0)
-    st = pipe.match(left, right, surf)
+    st = pipe.match(left, right, surf, pipe.nearest_depth(q0, r0))
     res = pipe.register_points(st.points_C, q0, r0, surf)
     # the same calls in the same order: bit-identical, not merely close
     np.testing.assert_array_equal(m.r_CT_C, res.r_CT_C)
