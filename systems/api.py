@@ -231,7 +231,8 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
         Other :class:`~rpo.systems.master.options.RunOptions` fields:
         ``output_interval`` [s], ``record``, ``algorithm``, ``progress``,
         ``manipulators``; and ``report=False`` to skip the scenario report,
-        ``fmu_dir`` to build and load the FMUs elsewhere.
+        ``fmu_dir`` to build and load the FMUs elsewhere, ``save_images=DIR``
+        to write every camera pair as a replay folder (``docs/images.md``).
 
     Returns
     -------
@@ -249,16 +250,19 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
     from rpo.systems.master.run import simulate_system
 
     want_report, fmu_dir = options.pop("report", True), options.pop("fmu_dir", None)
+    save_images = options.pop("save_images", None)
     unknown = sorted(k for k in options if k not in _RUN_OPTION_NAMES)
     if unknown:  # before any FMU is built
         raise SystemStructureError(f"unknown run option(s) {unknown} (known: {sorted(_RUN_OPTION_NAMES)})",
                                    "rpo.run")
     structure = load_system(system, fmu_dir=fmu_dir)
     _apply(structure, set or {})
+    stop_time, savers = _replay_and_images(structure, stop_time, save_images)
     report = scenario_report(structure.name) if want_report else None
     watchers = report.observers(structure) if report else []
     out_dir = Path(out) if out is not None else None
-    run_options = RunOptions(stop_time=stop_time, out_dir=out_dir, observers=(*watchers, *observers), **options)
+    run_options = RunOptions(stop_time=stop_time, out_dir=out_dir, observers=(*watchers, *observers, *savers),
+                             **options)
     # the folder is held over the run and its report: no other run replaces results.csv meanwhile
     with claim(out_dir) if out_dir is not None else contextlib.nullcontext():
         if out_dir is not None:
@@ -288,6 +292,15 @@ def _record_run(system, structure: SystemStructure, values: Mapping[str, Any], f
         output_variables=list(options.record) if options.record is not None else None,
         fmu_dir=str(Path(fmu_dir).resolve()) if fmu_dir is not None else None)
     provenance.write_run_json(options.out_dir, request, structure, unrepeatable=other)
+
+
+def _replay_and_images(structure: SystemStructure, stop_time, save_images) -> tuple[float | None, list]:
+    """A replay's calibration and end (:func:`rpo.systems.replay_system.prepare_replay`), the image saver."""
+    from rpo.systems.images_out import ImageSaver
+    from rpo.systems.replay_system import prepare_replay
+
+    savers = [ImageSaver(save_images)] if save_images is not None else []
+    return prepare_replay(structure, stop_time), savers
 
 
 # RunOptions fields a caller may pass through run(**options); run() sets the others itself

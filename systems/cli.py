@@ -97,6 +97,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--again", type=Path, default=None, metavar="RUN_JSON",
                    help="repeat the run an out/<x>/run.json records (into its folder, or --out)")
     p.add_argument("--no-progress", action="store_true", help="no progress (a bar on a terminal, else lines)")
+    p.add_argument("--save-images", type=Path, default=None, metavar="DIR",
+                   help="write every camera pair as PNG + index.csv + calibration.yaml (docs/images.md)")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("export", help="write a self-contained .ssp (FMUs inside) that libcosim also runs")
@@ -171,7 +173,7 @@ def _cmd_export(args) -> int:
 # -- run -----------------------------------------------------------------------
 def _cmd_run(args) -> int:
     from rpo.systems import provenance
-    from rpo.systems.api import _apply, load_system
+    from rpo.systems.api import _apply, _replay_and_images, load_system
     from rpo.systems.api import scenario_report as report_for
     from rpo.systems.master.options import RunOptions
     from rpo.systems.master.run import simulate_system
@@ -188,11 +190,12 @@ def _cmd_run(args) -> int:
         _info(args, f"rpo: --output-variables: no {structure.name} summary or figures (they need every output)")
         report = None
     watchers = report.observers(structure) if report else []
+    stop_time, savers = _replay_and_images(structure, request.stop_time, args.save_images)
     _info(args, f"rpo: running {request.system} -> {out}/")
     t0 = time.perf_counter()
-    options = RunOptions(stop_time=request.stop_time, output_interval=request.output_interval,
+    options = RunOptions(stop_time=stop_time, output_interval=request.output_interval,
                          record=request.output_variables, algorithm=request.algorithm, out_dir=out,
-                         progress=not args.no_progress, observers=tuple(watchers),
+                         progress=not args.no_progress, observers=(*watchers, *savers),
                          manipulators=tuple(provenance.manipulators_of(request)))
     with claim(out):  # held over the run and its report: a second run into it is refused
         provenance.write_run_json(out, request, structure, args.argv)

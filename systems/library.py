@@ -13,6 +13,7 @@ from pathlib import Path
 
 from rpo.blocks.constants import R_E, mean_motion
 from rpo.fmus.build import DEFAULT_OUT
+from rpo.systems.replay_system import replay
 from rpo.systems.ssp import write_ssd
 from rpo.systems.structure import SystemStructure
 
@@ -221,7 +222,8 @@ def _set(component, values: dict) -> None:
 
 
 BUILDERS = {"free_drift": free_drift, "proximity": proximity, "truth_loop": truth_loop,
-            "motion_estimation": motion_estimation, "motion_estimation_long": motion_estimation_long}
+            "motion_estimation": motion_estimation, "motion_estimation_long": motion_estimation_long,
+            "replay": replay}
 
 
 def write_all(folder: Path = SYSTEMS) -> list[Path]:

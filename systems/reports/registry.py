@@ -17,6 +17,7 @@ from rpo.systems.reports.free_drift import free_drift_report
 from rpo.systems.reports.images import image_grabbers, with_grabbed_images
 from rpo.systems.reports.motion import motion_report
 from rpo.systems.reports.proximity import proximity_report
+from rpo.systems.reports.replay import replay_report
 from rpo.systems.reports.truth_loop import truth_loop_report
 
 
@@ -49,6 +50,7 @@ REPORTS: dict[str, Report] = {
     "motion_estimation_long": Report(with_grabbed_images(motion_report), image_grabbers),
     "free_drift": Report(free_drift_report),
     "truth_loop": Report(truth_loop_report),
+    "replay": Report(replay_report),
 }
 
 
