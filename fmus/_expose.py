@@ -74,6 +74,9 @@ class BlockFmu(GuardedSlave):
         # master reads them: a step then costs no per-element Python work
         self._out: dict[str, Any] = {p.name: p.default_value() for p in spec.outputs}
         self._t0 = 0.0
+        self._out_vrs: list[int] = []  # value references of the real outputs, in _flatten's order
+        self._flat: dict[int, float] | None = None  # real outputs by value reference, since the step
+        self._in_names: dict[int, str] = {}  # real inputs and parameters: value reference -> FMI name
         self.block: Block | None = None
         self._init_error: str | None = None
         for port in spec.params:
@@ -101,7 +104,12 @@ class BlockFmu(GuardedSlave):
             else:
                 self._values[name] = kwargs["start"]
                 kwargs.update(getter=self._getter(name), setter=self._setter(name))
-            self.register_variable(_VARIABLE[port.kind](name, **kwargs))
+            variable = _VARIABLE[port.kind](name, **kwargs)
+            self.register_variable(variable)
+            if port.kind == "real" and causality == Fmi2Causality.output:
+                self._out_vrs.append(variable.value_reference)
+            elif port.kind == "real":
+                self._in_names[variable.value_reference] = name
 
     def _getter(self, name: str):
         return lambda: self._values[name]
@@ -117,6 +125,41 @@ class BlockFmu(GuardedSlave):
             self._values[name] = value
         return set_value
 
+    # -- FMI access, the per-step hot path ------------------------------------
+    def get_real(self, vrs: list[int]) -> list[float]:
+        """fmi2GetReal: outputs from one flat copy per step, others through their getters."""
+        values = self._flat if self._flat is not None else self._flatten()
+        try:
+            return [values[vr] for vr in vrs]
+        except KeyError:  # an input, a parameter or another type: pythonfmu's checked path
+            return super().get_real(vrs)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        """fmi2SetReal: inputs and parameters stored by FMI name."""
+        names, store = self._in_names, self._values
+        if all(vr in names for vr in vrs):
+            for vr, value in zip(vrs, values):
+                store[names[vr]] = value
+        else:  # an output or another type: pythonfmu's path raises the TypeError
+            super().set_real(vrs, values)
+
+    def _flatten(self) -> dict[int, float]:
+        # every real output element as a float, once per step (the master reads the
+        # connected ones after each step and the recorded ones at each output time)
+        flat: list[float] = []
+        for port in self.block_class.spec.outputs:
+            if port.kind == "real":
+                value = self._out[port.name]
+                if port.size > 1:
+                    flat.extend(np.asarray(value, dtype=float).reshape(-1).tolist())
+                else:
+                    flat.append(float(value))
+        if len(flat) != len(self._out_vrs):
+            raise RpoError(f"block {self.block_class.spec.name}: {len(flat)} real output values "
+                           f"for {len(self._out_vrs)} declared elements")
+        self._flat = dict(zip(self._out_vrs, flat))
+        return self._flat
+
     # -- the model description (FMU build only) ------------------------------
     def to_xml(self, model_options: dict[str, str] | None = None):
         """pythonfmu's model description, with units and initialised start values.
@@ -131,11 +174,11 @@ class BlockFmu(GuardedSlave):
             A port or parameter of the block declares an unknown unit.
         """
         saved = self._out
-        self._out = initial_outputs(self.block_class)
+        self._out, self._flat = initial_outputs(self.block_class), None
         try:
             root = super().to_xml(model_options or {})
         finally:
-            self._out = saved
+            self._out, self._flat = saved, None
         return complete(root, self.block_class.spec)
 
     # -- in-process access by FMI name (tests, debugging) --------------------
@@ -167,7 +210,7 @@ class BlockFmu(GuardedSlave):
         missing = self._out.keys() - values.keys()
         if missing:
             raise RpoError(f"block {self.block_class.spec.name} returned no value for {sorted(missing)}")
-        self._out = values
+        self._out, self._flat = values, None
 
     # -- FMI life cycle ---------------------------------------------------
     def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:

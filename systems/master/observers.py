@@ -103,13 +103,28 @@ class CsvWriter(Observer):
         self.path = Path(path)
         self.stamp: tuple | None = None  # (device, inode, size, mtime) of the finished file
         self._lines: LineWriter | None = None
+        self._prev: list[Any] = []  # the last row's values and their texts
+        self._texts: list[str] = []
 
     def on_start(self, columns, t0, t_stop):
         self._lines = LineWriter(self.path)
+        self._prev, self._texts = [None] * (len(columns) + 1), [""] * (len(columns) + 1)
         self._lines.write(",".join(f'"{c}"' for c in ["time", *columns]) + "\n", "the header")
 
     def on_sample(self, t, row):
-        self._lines.write(",".join([repr(float(t)), *(_literal(v) for v in row)]) + "\n", f"the row at t={t:g} s")
+        values = [float(t), *row]
+        if len(values) == len(self._texts) and all(type(v) is float for v in values):
+            # repr (the shortest round-trip text) is most of the writer's cost: a value equal
+            # to the one above it in the column reuses its text. Equal nonzero floats have
+            # the same bits, so the same repr; 0.0 and -0.0 compare equal but print apart,
+            # so a zero is reused only when it is the very same object
+            prev = self._prev
+            texts = [text if (v is p or (v == p and v != 0.0)) else repr(v)
+                     for v, p, text in zip(values, prev, self._texts)]
+        else:
+            texts = [_literal(v) for v in values]
+        self._prev, self._texts = values, texts
+        self._lines.write(",".join(texts) + "\n", f"the row at t={t:g} s")
 
     def on_finish(self, ok, message=""):
         if self._lines is not None:

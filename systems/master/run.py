@@ -244,7 +244,12 @@ def _sample(watchers: list[Observer], t: float, row: list[Any]) -> None:
 
 
 class _Recording:
-    """Which variables are recorded, resolved to value references once."""
+    """Which variables are recorded, resolved to value references once.
+
+    A slave whose ``changes`` count (steps, sets) is the same as at the last
+    row has the same outputs: its values are reused, not read again (the 5 s
+    camera and estimator are read once per image, not every 0.1 s row).
+    """
 
     def __init__(self, slaves: dict[str, Slave], record: Sequence[str] | None) -> None:
         self.slaves = slaves
@@ -259,13 +264,20 @@ class _Recording:
                 if cols:
                     vrs = [slave.vr(names[i].split(".", 1)[1]) for i in cols]
                     self.plan.append((slave, kind, vrs, cols))
+        self._row: list[float] = [0.0] * len(names)
+        self._seen: list[Any] = [None] * len(self.plan)  # each plan entry's slave.changes at its last read
 
-    def read(self) -> list[Any]:
-        row: list[Any] = [0.0] * len(self.columns)
-        for slave, kind, vrs, cols in self.plan:
+    def read(self) -> list[float]:
+        """The recorded values now, every one a float (a fresh list)."""
+        row, seen = self._row, self._seen
+        for j, (slave, kind, vrs, cols) in enumerate(self.plan):
+            changes = getattr(slave, "changes", None)
+            if changes is not None and changes == seen[j]:
+                continue
+            seen[j] = changes
             for i, v in zip(cols, slave.get_typed(kind, vrs)):
-                row[i] = v
-        return row
+                row[i] = float(v)  # Integer and Boolean (0/1) columns too: one number type per row
+        return row.copy()
 
 
 def _expand(slaves: dict[str, Slave], record: Sequence[str] | None) -> list[str]:

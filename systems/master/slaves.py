@@ -27,6 +27,7 @@ from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 
 from rpo.systems.errors import FmuStepError
 from rpo.systems.fmu_check import check_fmu
+from rpo.systems.master.values import ValueAccess
 from rpo.systems.structure import Component
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
@@ -61,6 +62,10 @@ class Slave:
         self._fatal = False
         self.t = 0.0
         self.steps = 0
+        #: counts the calls that may change the outputs (steps, sets, initialisation):
+        #: a reader that saw the same count may reuse the values it read
+        self.changes = 0
+        self._values: ValueAccess | None = None
 
     # -- life cycle -----------------------------------------------------------
     def instantiate(self) -> None:
@@ -71,6 +76,8 @@ class Slave:
         with _sigint_held():
             self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
             self._state = "instantiated"
+        # FMPy's per-call wrappers log each call when asked to (fmiCallLogger): keep them then
+        self._values = ValueAccess(self._fmu) if self._fmu.fmiCallLogger is None else None
 
     def setup(self, start_time: float) -> None:
         self.t = start_time
@@ -83,6 +90,7 @@ class Slave:
 
     def exit_initialization(self) -> None:
         n_log = len(self.log)
+        self.changes += 1
         self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
         self._state = "stepping"
         # an FMU that logged an error while initialising has failed even if it returned OK
@@ -93,8 +101,12 @@ class Slave:
     def do_step(self, t: float, h: float) -> None:
         self.t = t
         n_log = len(self.log)
+        self.changes += 1
         try:  # inline rather than through _call: this is the per-step hot path
-            self._fmu.doStep(t, h)
+            if self._values is not None:
+                self._values.do_step(t, h)
+            else:
+                self._fmu.doStep(t, h)
         except Exception as exc:  # noqa: BLE001 - becomes an FmuStepError with the FMU's log
             raise self._error("fmi2DoStep", exc, n_log) from None
         self.steps += 1
@@ -188,19 +200,28 @@ class Slave:
             self.set_typed(kind, vrs, vals)
 
     def set_typed(self, kind: str, vrs: list[int], values: list[Any]) -> None:
+        self.changes += 1
         if kind == "Real":
-            self._call("fmi2SetReal", self._fmu.setReal, vrs, [float(v) for v in values])
-        elif kind == "Integer":
-            self._call("fmi2SetInteger", self._fmu.setInteger, vrs, [int(v) for v in values])
-        elif kind == "Boolean":
-            self._call("fmi2SetBoolean", self._fmu.setBoolean, vrs, [bool(v) for v in values])
+            values = [float(v) for v in values]
+        elif kind in ("Integer", "Boolean"):
+            values = [int(v) for v in values] if kind == "Integer" else [bool(v) for v in values]
         else:
-            strs = [v.decode() if isinstance(v, bytes) else str(v) for v in values]
-            self._call("fmi2SetString", self._fmu.setString, vrs, strs)
+            values = [v.decode() if isinstance(v, bytes) else str(v) for v in values]
+        if self._values is None:
+            setter = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger,
+                      "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}[kind]
+            self._call(f"fmi2Set{kind}", setter, vrs, values)
+        else:
+            if kind == "String":
+                values = [v.encode("utf-8") for v in values]
+            self._call(f"fmi2Set{kind}", self._values.set, kind, vrs, values)
 
     def get_typed(self, kind: str, vrs: list[int]) -> list[Any]:
+        """Values of ``vrs`` of FMI type ``kind`` (``String`` as bytes)."""
         if not vrs:
             return []
+        if self._values is not None:
+            return self._call(f"fmi2Get{kind}", self._values.get, kind, vrs)
         getter = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger,
                   "Boolean": self._fmu.getBoolean, "String": self._fmu.getString}[kind]
         return list(self._call(f"fmi2Get{kind}", getter, vrs))
