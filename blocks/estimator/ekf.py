@@ -74,6 +74,7 @@ class PositionFilter:
     def __init__(self, n: float, q_acc: float) -> None:
         self.n = float(n)
         self.q_acc = float(q_acc)
+        self._W_HI = skew(omega_HI_H(self.n))  # [omega_HI_H x]
         self.kf = KalmanFilter(dim_x=6, dim_z=3, dim_u=3)
         self.kf.x = np.zeros(6)
 
@@ -116,18 +117,18 @@ class PositionFilter:
 
     def predicted_measurement(self, D_CH: np.ndarray) -> np.ndarray:
         """Predicted ``r_CT_C`` [m] in {C} (eq. 4's ``Y_p(k+1|k)``)."""
-        return self.H(D_CH) @ self.kf.x
+        return -(D_CH @ self.kf.x[:3])  # H x without building H (runs every step)
 
     def velocity_C(self, D_CH: np.ndarray) -> np.ndarray:
         """``v_TC_C``: inertial derivative of ``r_C - r_T`` in {C} [m/s]."""
         r, v = self.kf.x[:3], self.kf.x[3:]
-        return D_CH @ (v + np.cross(omega_HI_H(self.n), r))
+        return D_CH @ (v + self._W_HI @ r)  # [omega_HI x] r; np.cross costs ~15 us on (3,) vectors
 
     def covariance_C(self, D_CH: np.ndarray) -> np.ndarray:
         """(6, 6) covariance of ``[r_CT_C, v_TC_C]`` (exact linear map of the state)."""
         J = np.zeros((6, 6))
         J[:3, :3] = -D_CH
-        J[3:, :3] = D_CH @ skew(omega_HI_H(self.n))
+        J[3:, :3] = D_CH @ self._W_HI
         J[3:, 3:] = D_CH
         return J @ self.kf.P @ J.T
 

@@ -87,6 +87,10 @@ class FrontSurfaceModel:
         self.points_T = np.ascontiguousarray(pts, dtype=float)
         self.normals_T = np.ascontiguousarray(nrm, dtype=float)
         self.vertices_T = np.asarray(self.mesh.vertices, dtype=float)
+        # n . (X - c) < 0  <=>  n . c > n . X: n . X once, so each pose costs one (m, 3) @ (3,)
+        self._nX = np.einsum("ij,ij->i", self.normals_T, self.points_T)
+        self._plane_origins = np.asarray(self.mesh.triangles[:, 0, :], dtype=float)
+        self._plane_normals = np.asarray(self.mesh.face_normals, dtype=float)
         if trimesh.ray.has_embree:
             from trimesh.ray.ray_pyembree import RayMeshIntersector
         else:  # pragma: no cover - embreex is a dependency; the numpy engine is slow but exact
@@ -111,17 +115,29 @@ class FrontSurfaceModel:
             ok &= (u >= -0.5) & (u <= rig.width - 0.5)
         return ok
 
-    def _unoccluded(self, X_T: np.ndarray, c_T: np.ndarray) -> np.ndarray:
-        # Rays from the camera toward each candidate; hidden if the first hit
-        # is nearer than the candidate itself.
-        d = X_T - c_T
+    def _unoccluded(self, X_T: np.ndarray, centres: list[np.ndarray]) -> np.ndarray:
+        """Candidates seen from every camera centre: no mesh hit nearer than the candidate.
+
+        One first-hit query for all cameras' rays (``intersects_first``: the
+        triangle only), the hit distance from that triangle's plane in double
+        precision, as trimesh's ``intersects_id(return_locations=True)`` does;
+        that call costs ~4x the ray casting itself in bookkeeping (measured
+        2.2 ms vs 0.5 ms for 2000 rays).
+        """
+        m = len(X_T)
+        c = np.repeat(np.asarray(centres, dtype=float), m, axis=0)  # (k m, 3)
+        d = np.tile(X_T, (len(centres), 1)) - c
         dist = np.linalg.norm(d, axis=1)
         d = d / dist[:, None]
-        origins = np.broadcast_to(c_T, X_T.shape)
-        tri, ray, loc = self._rays.intersects_id(origins, d, multiple_hits=False, return_locations=True)
-        hit = np.full(len(X_T), np.inf)
-        hit[ray] = np.linalg.norm(loc - c_T, axis=1)
-        return hit >= dist - self._eps
+        tri = np.asarray(self._rays.intersects_first(c, d))
+        hit = np.full(len(d), np.inf)
+        ray = np.flatnonzero(tri >= 0)
+        n = self._plane_normals[tri[ray]]
+        along = np.einsum("ij,ij->i", d[ray], n)
+        ok = np.abs(along) > 1e-5  # trimesh's planes_lines: a ray in the face's plane is no hit
+        ray, n, along = ray[ok], n[ok], along[ok]
+        hit[ray] = np.abs(np.einsum("ij,ij->i", self._plane_origins[tri[ray]] - c[ray], n) / along)
+        return np.all((hit >= dist - self._eps).reshape(len(centres), m), axis=0)
 
     def roi(self, D_CT: np.ndarray, r_CT_C: np.ndarray, rig: Any, margin: int = 16) -> tuple[int, int, int, int] | None:
         """Left-image box of the projected model vertices plus a margin [px]."""
@@ -173,7 +189,7 @@ class FrontSurfaceModel:
         X, N = self.points_T, self.normals_T
         front = np.ones(len(X), bool)
         for c in centres:
-            front &= np.einsum("ij,ij->i", N, X - c) < 0.0
+            front &= N @ c > self._nX
         cand = np.flatnonzero(front)
         cand = cand[self._in_view(X[cand], D_CT, r, rig, both_cameras)]
         cand = np.random.default_rng(seed).permutation(cand)
@@ -181,9 +197,7 @@ class FrontSurfaceModel:
         n_have, start, batch = 0, 0, max(2 * int(n_points), 64)
         while n_have < n_points and start < len(cand):
             idx = cand[start:start + batch]
-            ok = np.ones(len(idx), bool)
-            for c in centres:
-                ok &= self._unoccluded(X[idx], c)
+            ok = self._unoccluded(X[idx], centres)
             chosen.append(idx[ok][: n_points - n_have])
             n_have += len(chosen[-1])
             start += batch

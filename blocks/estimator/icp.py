@@ -211,6 +211,7 @@ class _LoopEnd:
     reason: str
     failed: bool = False
     n_used: int = 0
+    d: np.ndarray | None = None  # pair distances at this pose, when the loop queried it last
 
 
 def _prepare(points_C: np.ndarray, model_points_T: np.ndarray, model_normals_T: np.ndarray | None,
@@ -272,7 +273,7 @@ def _iterate(pb: _Problem) -> _LoopEnd:
                             failed=True, n_used=keep.size)
         e = float(d[keep].mean())
         if abs(prev_e - e) <= cfg.tolerance:
-            return _LoopEnd(D_TC, r, m, True, "converged")
+            return _LoopEnd(D_TC, r, m, True, "converged", d=d)  # the pose of this query: _finish reuses d
         y = pb.X[idx[keep]]
         if plane and best is not None and e > best[0] * (1.0 + 1e-3):
             # the linearised step made things worse: one Horn step from the pairs of the pose before it
@@ -294,7 +295,9 @@ def _finish(pb: _Problem, end: _LoopEnd) -> IcpResult:
     q = quat(end.D_TC)
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(r))):
         return _fail(q0, r0, "diverged: non-finite pose", m)
-    d, _ = pb.tree.query((pb.P - r) @ end.D_TC.T, distance_upper_bound=cfg.max_distance)
+    d = end.d
+    if d is None:
+        d, _ = pb.tree.query((pb.P - r) @ end.D_TC.T, distance_upper_bound=cfg.max_distance)
     keep = _select(d, cfg)
     rot = np.degrees(float((Rotation.from_quat(q0).inv() * Rotation.from_quat(q)).magnitude()))
     shift = float(np.linalg.norm(r - r0))
