@@ -122,6 +122,7 @@ class VisionEstimatorBlock(Block):
         """Advance from ``t`` to ``t + dt`` [s] with the inputs ``u`` held."""
         self._cycle(float(t), float(dt), u)
         self.fusion.advance(float(t), float(dt))
+        self.track.on_time(float(t) + float(dt))
         return self._outputs()
 
     @classmethod
@@ -148,7 +149,7 @@ class VisionEstimatorBlock(Block):
         while self.pending and self.pending[0].t_capture + self.params["latency_s"] <= release:
             m = self.pending.pop(0)
             verdict = self.fusion.fuse(m)
-            self.track.on_fused(m.kind, verdict.reliable, verdict.reason)
+            self.track.on_fused(m.kind, verdict.reliable, verdict.reason, verdict.initialised)
             self.last_measurement, self.reliable, self.images = m, verdict.reliable, self.images + 1
             self.last_reason = verdict.reason
 

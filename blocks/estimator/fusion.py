@@ -30,6 +30,7 @@ from scipy.spatial.transform import Rotation
 
 from rpo.blocks.estimator.ekf import AttitudeFilter, PositionFilter
 from rpo.blocks.estimator.measurement import ImageMeasurement
+from rpo.blocks.estimator.models import propagate_attitude
 from rpo.blocks.estimator.reliability import Classification, ReliabilityConfig, classify_gate
 from rpo.blocks.frames import canonical, dcm
 
@@ -71,15 +72,40 @@ def _D_CH(q_CI: np.ndarray, q_HI: np.ndarray) -> np.ndarray:
     return dcm(q_CI) @ dcm(q_HI).T  # D_CH = D_CI D_HI^T
 
 
-def rate_from_fix(q_TI_1: np.ndarray, q_TI_2: np.ndarray, dt: float) -> np.ndarray:
-    """Mean body rate omega_IT_T [rad/s] turning attitude ``q_TI_1`` into ``q_TI_2`` in ``dt`` [s].
+def rate_from_fix(q_TI_1: np.ndarray, q_TI_2: np.ndarray, dt: float, I_T: np.ndarray) -> np.ndarray:
+    """Body rate omega_IT_T at the second of two attitudes ``dt`` apart [rad/s].
 
-    ``dD_TI/dt = -[omega x] D_TI``, so for a constant rate
-    ``D_TI(2) = exp(-[omega x] dt) D_TI(1)``; unique while the rotation over
-    ``dt`` is under 180 deg (10 deg/s per axis over 5 s: 87 deg).
+    The torque-free motion (Euler's equations, :func:`propagate_attitude`)
+    from ``q_TI_1`` with the initial rate w1 must reach ``q_TI_2``: w1 by
+    Gauss-Newton from the constant-rate guess (``dD_TI/dt = -[w x] D_TI``, so
+    ``D_TI(2) = exp(-[w x] dt) D_TI(1)``), then propagated to the second
+    time. Unique while the rotation over ``dt`` is under 180 deg (10 deg/s
+    per axis over 5 s: 87 deg).
+
+    Parameters
+    ----------
+    q_TI_1, q_TI_2 : (4,) ndarray
+        Attitudes {I}->{T} at t and t + dt, scalar-last.
+    dt : float
+        Their time difference [s], > 0.
+    I_T : (3, 3) ndarray
+        Target inertia in {T} [kg m^2].
     """
-    D_21 = dcm(q_TI_2) @ dcm(q_TI_1).T
-    return -Rotation.from_matrix(D_21).as_rotvec() / float(dt)
+    D_2 = dcm(q_TI_2)
+
+    def miss(w: np.ndarray) -> np.ndarray:  # rotation from the propagated attitude to the measured one
+        q, _ = propagate_attitude(q_TI_1, w, I_T, dt)
+        return Rotation.from_matrix(D_2 @ dcm(q).T).as_rotvec()
+
+    w = -Rotation.from_matrix(D_2 @ dcm(q_TI_1).T).as_rotvec() / float(dt)
+    for _ in range(6):
+        r = miss(w)
+        if np.linalg.norm(r) < 1e-10:
+            break
+        eps = 1e-6
+        J = np.column_stack([(miss(w + eps * e) - r) / eps for e in np.eye(3)])
+        w = w - np.linalg.lstsq(J, r, rcond=None)[0]
+    return propagate_attitude(q_TI_1, w, I_T, dt)[1]
 
 
 class Fusion:
@@ -188,10 +214,10 @@ class Fusion:
             self._go_to(m.t_capture, k)
         if m.kind in ("acquire", "rate") or not running:
             rates = self._rates(m, q_TI, running)
-            verdict = Classification(True, f"ok (initialised{', acquired' if m.kind != 'track' else ''})")
+            verdict = Classification(True, f"ok (initialised{', acquired' if m.kind != 'track' else ''})",
+                                     initialised=True)
             self._initialize(m, D_CH, q_TI, rates)
-            if m.kind != "track":
-                self.fix = (m.t_capture, q_TI)
+            self.fix = (m.t_capture, q_TI)
         else:
             ip = self.pos.innovation(m.r_CT_C, D_CH, self.cfg.R_r_C)
             ia = self.att.innovation(q_TI, self.cfg.R_att)
@@ -202,8 +228,10 @@ class Fusion:
                     self.pos.restore(now[0])
                     self.att.restore(now[1])
                     return verdict
-                verdict = Classification(True, f"re-initialised after {self.rejections} rejections ({verdict.reason})")
+                verdict = Classification(True, f"re-initialised after {self.rejections} rejections ({verdict.reason})",
+                                         initialised=True)
                 self._initialize(m, D_CH, q_TI)
+                self.fix = (m.t_capture, q_TI)  # the rate is the guess again: the next image checks it
             else:
                 self.pos.update(m.r_CT_C, D_CH, self.cfg.R_r_C)
                 self.att.update(q_TI, self.cfg.R_att)
@@ -233,9 +261,10 @@ class Fusion:
         """(v_TC_H, P_vv, omega_IT_T, P_ww) to initialise with; None: the guesses."""
         if m.kind == "rate" and self.fix is not None and m.t_capture > self.fix[0] + 1e-6:
             dt = m.t_capture - self.fix[0]
-            omega = rate_from_fix(self.fix[1], q_TI, dt)
-            # two attitude measurements dt apart: the difference's noise over dt
-            P_ww = 2.0 * self.cfg.R_att / dt**2
+            omega = rate_from_fix(self.fix[1], q_TI, dt, self.cfg.I_T)
+            # two attitude measurements dt apart: their difference's noise over dt (2 R / dt^2),
+            # doubled for the correlation with the attitude at the second one, left out here
+            P_ww = 4.0 * self.cfg.R_att / dt**2
             v, P_vv = (self.pos.x[3:], self.pos.P[3:, 3:]) if running else (self.cfg.v_TC_H0,
                                                                              self.cfg.sigma_v0**2 * np.eye(3))
             return v, P_vv, omega, P_ww

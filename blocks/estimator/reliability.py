@@ -57,6 +57,7 @@ class Classification:
 
     reliable: bool
     reason: str  #: "ok" or the first failed check
+    initialised: bool = False  #: the filters were (re)initialised from it
 
 
 def classify_icp(ok: bool, reason: str, n_used: int, residual: float,

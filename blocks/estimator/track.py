@@ -12,9 +12,10 @@ The estimator is in one of three states (output ``track_state``):
   points, a near-symmetric view); every new image tries again.
 
 Track loss (back to ``ACQUIRING``): ``max_unreliable`` consecutive unreliable
-measurements while tracking, or a new image more than ``blackout_s`` after the
-previous one (a blackout: the prediction over the gap is not trusted, the
-target kept tumbling). ``est_valid`` is False unless tracking, so the
+measurements while tracking, or no image captured for more than ``blackout_s``
+(a blackout: the prediction over the gap is not trusted, the target kept
+tumbling; the state changes as soon as the gap exceeds it, so the controller
+holds safe during a long blackout). ``est_valid`` is False unless tracking, so the
 controller's safe mode holds while the state is not ``TRACKING``.
 
 The first image after an acquisition checks the rate: the tracking
@@ -89,7 +90,13 @@ class TrackMonitor:
             return "acquire" if self.config.acquisition else "track"
         return "rate" if self.rate_check and self.config.acquisition else "track"
 
-    def on_fused(self, kind: str, reliable: bool, reason: str) -> None:
+    def on_time(self, t: float) -> None:
+        """Lose the track at ``t`` [s] when no image was captured for over ``blackout_s``."""
+        if self.state == TRACKING and self.t_last_image is not None \
+                and t - self.t_last_image > self.config.blackout_s + 1e-9:
+            self._lose(f"blackout: no image since t = {self.t_last_image:g} s (> {self.config.blackout_s:g} s)")
+
+    def on_fused(self, kind: str, reliable: bool, reason: str, initialised: bool = False) -> None:
         """Update the state after a measurement of ``kind`` was classified.
 
         Parameters
@@ -100,6 +107,9 @@ class TrackMonitor:
             It was reliable and fused.
         reason : str
             Its classification (kept for the state's reason).
+        initialised : bool
+            The filters were (re)initialised from it with the rate guess:
+            the next image checks the rate.
         """
         if kind == "acquire":
             self.state = TRACKING if reliable else LOST
@@ -110,7 +120,7 @@ class TrackMonitor:
                 self.state, self.unreliable, self.reason = TRACKING, 0, "tracking from the prior"
         elif reliable:
             self.unreliable = 0
-            self.rate_check = False
+            self.rate_check = initialised and kind == "track"
         else:
             self.unreliable += 1
             if self.unreliable >= self.config.max_unreliable:
