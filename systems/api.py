@@ -299,7 +299,12 @@ def _replay_and_images(structure: SystemStructure, stop_time, save_images) -> tu
     from rpo.systems.images_out import ImageSaver
     from rpo.systems.replay_system import prepare_replay
 
-    savers = [ImageSaver(save_images)] if save_images is not None else []
+    savers = []
+    if save_images is not None:
+        cameras = [c.name for c in structure.components if Path(c.fmu).name == "RpoCamera.fmu"]
+        if not cameras:
+            raise SystemStructureError("save_images: the system has no CG camera (RpoCamera) component", structure.name)
+        savers.append(ImageSaver(save_images, cameras[0]))
     return prepare_replay(structure, stop_time), savers
 
 

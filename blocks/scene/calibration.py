@@ -162,6 +162,8 @@ def _hfov_for_focal(width: int, f: float) -> float:
     back gives the very same rig (bit-identical estimates on replayed images).
     """
     hfov = math.degrees(2.0 * math.atan(0.5 * width / f))
+    if StereoRig(width, 16, round(hfov, 9), 1.0).fx == f:
+        return round(hfov, 9)  # the round number a user typed (35.0, not 34.99999999999999)
     best = hfov
     for _ in range(8):
         fx = StereoRig(width, 16, hfov, 1.0).fx
@@ -195,9 +197,9 @@ def read_calibration(path: str | Path) -> StereoCalibration:
         raise CalibrationError(f"{path}: calibration file not found")
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except cv2.error as exc:
-        raise CalibrationError(f"{path}: not a readable OpenCV YAML/JSON file: {' '.join(str(exc).split())[:200]}") \
-            from None
+    except (cv2.error, SystemError) as exc:  # OpenCV's parser error reaches Python as either
+        text = " ".join(str(exc.__cause__ or exc).split())[:160]
+        raise CalibrationError(f"{path}: not a readable OpenCV YAML/JSON file ({text})") from None
     try:
         if not fs.isOpened():
             raise CalibrationError(f"{path}: not a readable OpenCV YAML/JSON file")
