@@ -16,6 +16,7 @@ from typing import Callable
 from rpo.systems.reports.free_drift import free_drift_report
 from rpo.systems.reports.images import image_grabbers, with_grabbed_images
 from rpo.systems.reports.motion import motion_report
+from rpo.systems.reports.nutating import image_observers, nutating_report
 from rpo.systems.reports.proximity import proximity_report
 from rpo.systems.reports.replay import replay_report
 from rpo.systems.reports.truth_loop import truth_loop_report
@@ -50,6 +51,8 @@ REPORTS: dict[str, Report] = {
     "motion_estimation_long": Report(with_grabbed_images(motion_report), image_grabbers),
     "free_drift": Report(free_drift_report),
     "truth_loop": Report(truth_loop_report),
+    "nutating_follow": Report(with_grabbed_images(nutating_report), image_observers),
+    "nutating_follow_truth": Report(truth_loop_report),
     "replay": Report(replay_report),
 }
 
