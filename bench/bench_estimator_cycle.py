@@ -5,7 +5,10 @@ images at a 0.5 s control step with a new pair every 5 s, and prints the median
 milliseconds per image cycle for decode, front surface, stereo, ICP and the
 filters (fusion of the image plus one predict step), the total against the
 100 ms target, and the same cycle with full-frame stereo (``use_roi`` off) as
-the in-process baseline.
+the in-process baseline. Then the tracking cycle with each use of the second
+core switched off and on (OpenCV's threads, ICP's threaded neighbour queries),
+and the filter predict and the tracking cycle against issue 13's budgets
+(0.05 ms, 30 ms) as ratios.
 
     python bench/bench_estimator_cycle.py [n_images]
 """
@@ -71,6 +74,49 @@ def run(pairs, params: dict) -> tuple[dict[str, list[float]], float, float]:
     return times, e_r, e_q
 
 
+PREDICT_BUDGET_MS, CYCLE_BUDGET_MS = 0.05, 30.0  # issue 13, stage budgets
+
+
+def predict_ms(pairs, params: dict, n: int = 500) -> tuple[float, float]:
+    """Median [ms] of the filters' predict (``Fusion.advance``) and of a whole block step without image."""
+    est = VisionEstimatorBlock(params)
+    cam = pairs[0][1]
+    est.initialize(0.0, {"img_left": cam["img_left"], "img_right": cam["img_right"], "frame_count": 1})
+    u = {"frame_count": 1}
+    adv, step = [], []
+    for k in range(n):  # 0.2 s, the closed loop's estimator step
+        tic = time.perf_counter()
+        est.fusion.advance(k * 0.2, 0.2)
+        adv.append(time.perf_counter() - tic)
+        tic = time.perf_counter()
+        est.step(100.0 + k * 0.2, 0.2, u)
+        step.append(time.perf_counter() - tic)
+    return 1e3 * float(np.median(adv)), 1e3 * float(np.median(step))
+
+
+def levers(pairs, params: dict) -> None:
+    """Tracking cycle with and without each use of the second core (issue 13.5)."""
+    import importlib
+
+    import cv2
+
+    icp = importlib.import_module("rpo.blocks.estimator.icp")  # the module: the package exports a function icp
+
+    cv_threads, workers = cv2.getNumThreads(), icp.QUERY_WORKERS
+    print("\nsecond-core levers: median tracking cycle [ms] (OpenCV threads, ICP query threads)")
+    try:
+        for cv_n, icp_n in ((1, 1), (cv_threads, 1), (1, workers), (cv_threads, workers)):
+            cv2.setNumThreads(cv_n)
+            icp.QUERY_WORKERS = icp_n
+            times, *_ = run(pairs, params)
+            total = sum(float(np.median(v[1:])) for v in times.values())
+            print(f"  opencv {cv_n}, icp {icp_n}: {total:6.1f}  (stereo {np.median(times['stereo'][1:]):5.1f}, "
+                  f"icp {np.median(times['icp'][1:]):5.1f})")
+    finally:
+        cv2.setNumThreads(cv_threads)
+        icp.QUERY_WORKERS = workers
+
+
 def main(argv: list[str]) -> None:
     n = int(argv[1]) if len(argv) > 1 else 12
     print(f"rendering {n} pairs (not timed) ...")
@@ -89,14 +135,15 @@ def main(argv: list[str]) -> None:
         print(f"  last errors: position {e_r:.3f} m, attitude {e_q:.2f} deg")
     ratio = results["full frame (baseline)"] / results["ROI (default)"]
     print(f"\nspeed-up of the ROI cycle over the full-frame baseline: {ratio:.2f}x")
+    levers(pairs, base)
 
-    est = VisionEstimatorBlock(base)
-    est.initialize(0.0, {"img_left": pairs[0][1]["img_left"], "img_right": pairs[0][1]["img_right"],
-                         "frame_count": 1})
-    tic = time.perf_counter()
-    for k in range(200):
-        est.step(k * 0.1, 0.1, {"frame_count": 1})
-    print(f"filter predict step (no image): {1e3 * (time.perf_counter() - tic) / 200:.3f} ms")
+    adv, step = predict_ms(pairs, base)
+    cycle = results["ROI (default)"]
+    print("\nagainst the stage budgets (issue 13; ratio <= 1 meets it):")
+    print(f"  predict (filters, one 0.2 s step)   {adv:7.3f} ms / {PREDICT_BUDGET_MS} ms = {adv / PREDICT_BUDGET_MS:5.2f}")
+    print(f"  tracking cycle (per image, ROI)     {cycle:7.1f} ms / {CYCLE_BUDGET_MS:.0f} ms   = "
+          f"{cycle / CYCLE_BUDGET_MS:5.2f}")
+    print(f"  (whole estimator step without an image, inputs and outputs included: {step:.3f} ms)")
 
 
 if __name__ == "__main__":

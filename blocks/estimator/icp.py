@@ -24,6 +24,7 @@ Two solvers:
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +38,16 @@ from rpo.blocks.frames import canonical, dcm, quat
 __all__ = ["IcpConfig", "IcpResult", "icp"]
 
 VARIANTS = ("point_to_point", "point_to_plane")
+
+# The nearest-neighbour queries are most of ICP's time (~1.5 ms CPU each for
+# ~1700 points on 1000, 10-12 per image). scipy splits a query over threads that
+# release the GIL, and during the estimator's image step the master runs nothing
+# else, so the second core of a 2-core machine is free (issue 13.5; measured in
+# bench/bench_estimator_cycle.py). Each query point is independent: the results
+# do not depend on the thread count. More than 2 threads cost more to start than
+# ~2000 queries gain. (scipy's other tree options were measured too: no gain.)
+_CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+QUERY_WORKERS = max(1, min(2, _CORES))
 
 
 @dataclass(frozen=True)
@@ -266,7 +277,7 @@ def _iterate(pb: _Problem) -> _LoopEnd:
     prev_e, m = np.inf, 0
     for m in range(1, cfg.max_iterations + 1):
         x = (pb.P - r) @ D_TC.T  # measured points in {T}: x = D_TC (p - r)
-        d, idx = pb.tree.query(x, distance_upper_bound=cfg.max_distance)
+        d, idx = pb.tree.query(x, distance_upper_bound=cfg.max_distance, workers=QUERY_WORKERS)
         keep = _select(d, cfg)
         if keep.size < cfg.min_points:
             return _LoopEnd(D_TC, r, m, False, f"too few pairs within the gate: {keep.size} < {cfg.min_points}",
@@ -297,7 +308,8 @@ def _finish(pb: _Problem, end: _LoopEnd) -> IcpResult:
         return _fail(q0, r0, "diverged: non-finite pose", m)
     d = end.d
     if d is None:
-        d, _ = pb.tree.query((pb.P - r) @ end.D_TC.T, distance_upper_bound=cfg.max_distance)
+        d, _ = pb.tree.query((pb.P - r) @ end.D_TC.T, distance_upper_bound=cfg.max_distance,
+                             workers=QUERY_WORKERS)
     keep = _select(d, cfg)
     rot = np.degrees(float((Rotation.from_quat(q0).inv() * Rotation.from_quat(q)).magnitude()))
     shift = float(np.linalg.norm(r - r0))
