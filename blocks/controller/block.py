@@ -178,9 +178,17 @@ class ControllerBlock(Block):
         w0 = np.asarray(p["omega_IT_T_design"], dtype=float)
         if not np.any(w0):
             return None
-        horizon = float(self.table.t[-1] - min(self.table.t[0], 0.0))
+        t, points = self.table.t, self.table.r_T
+        if p["sync_on"]:  # only the waypoints held (or reached) while synchronised, even partly
+            sched = SyncSchedule.from_params(p["sync_t"])
+            held = [sched.fraction(t[k])[0] > 0.0 or (k + 1 < len(t) and sched.fraction(t[k + 1])[0] > 0.0)
+                    for k in range(len(t))]
+            if not any(held):
+                return None
+            points = points[np.array(held)]
+        horizon = float(t[-1] - min(t[0], 0.0))
         limits = (self._a_avail, p["ff_fraction"] * float(np.min(p["T_max"])))
-        return design_check(self.table.r_T, w0, self._I_T, horizon, limits, np.asarray(p["I_C"], dtype=float))
+        return design_check(points, w0, self._I_T, horizon, limits, np.asarray(p["I_C"], dtype=float))
 
     def _position(self, u, D_CT, ref, w_dot):
         p = self.params
