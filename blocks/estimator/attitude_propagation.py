@@ -88,10 +88,14 @@ def _taylor_order(rho: float, tol: float = 1e-12) -> int:
     The first dropped term of the Van Loan series, relative to the
     ``h^3`` leading term of the attitude block of ``Qd`` (module docstring).
     """
-    for K in range(4, 12):
-        if rho ** (K - 2) / math.factorial(K + 1) <= tol:
+    for K, rho_K in _ORDER_LIMITS:
+        if rho <= rho_K:
             return K
     return 12
+
+
+# (K, largest rho for order K), from rho^(K-2) / (K+1)! = 1e-12: one comparison per order at run time
+_ORDER_LIMITS = tuple((K, (1e-12 * math.factorial(K + 1)) ** (1.0 / (K - 2))) for K in range(4, 12))
 
 
 class AttitudeModel:
@@ -147,7 +151,7 @@ class AttitudeModel:
 
     def substeps(self, omega_IT_T: np.ndarray, dt: float) -> int:
         """Number of sub-steps for ``dt`` [s] at the rate ``omega_IT_T`` [rad/s]."""
-        rate = math.sqrt(float(omega_IT_T[0]) ** 2 + float(omega_IT_T[1]) ** 2 + float(omega_IT_T[2]) ** 2)
+        rate = math.hypot(*omega_IT_T)
         n = max(rate * dt / self.max_angle, rate * dt * self._rho_per_rate / RHO_MAX)
         return max(1, int(math.ceil(n - 1e-12)))
 
@@ -170,7 +174,7 @@ class AttitudeModel:
         (:meth:`substeps` ensures it); the order follows from ``rho``.
         """
         M = (np.array((h, h * w[0], h * w[1], h * w[2])) @ self._basis).reshape(12, 12)
-        rate = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+        rate = math.hypot(*w)
         scale, terms = self._coefficients(_taylor_order(rate * h * self._rho_per_rate))
         B = self._right  # Horner on the right block column, integer coefficients K!/j!
         for c in terms:
@@ -202,11 +206,11 @@ class AttitudeModel:
         P : (6, 6) ndarray or None
             Covariance at ``t + dt`` (symmetrised), None if ``P`` was None.
         """
-        q = tuple(float(v) for v in q_TI)
-        w = tuple(float(v) for v in omega_IT_T)
+        q = tuple(np.asarray(q_TI, dtype=float).tolist())  # Python floats: ~20x cheaper per operation here
+        w = tuple(np.asarray(omega_IT_T, dtype=float).tolist())
         if dt <= 0.0:
             return np.array(q), np.array(w), None if P is None else np.array(P, dtype=float)
-        n_sub = self.substeps(omega_IT_T, dt)
+        n_sub = self.substeps(w, dt)
         h = dt / n_sub
         for _ in range(n_sub):
             w0 = w
