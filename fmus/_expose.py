@@ -150,8 +150,10 @@ class BlockFmu(GuardedSlave):
         for port in self.block_class.spec.outputs:
             if port.kind == "real":
                 value = self._out[port.name]
-                if port.size > 1:
-                    flat.extend(np.asarray(value, dtype=float).reshape(-1).tolist())
+                if type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1:
+                    flat += value.tolist()  # what blocks return: one C call, no copy of the array
+                elif port.size > 1:
+                    flat += np.asarray(value, dtype=float).reshape(-1).tolist()
                 else:
                     flat.append(float(value))
         if len(flat) != len(self._out_vrs):

@@ -113,7 +113,7 @@ class CsvWriter(Observer):
 
     def on_sample(self, t, row):
         values = [float(t), *row]
-        if len(values) == len(self._texts) and all(type(v) is float for v in values):
+        if len(values) == len(self._texts) and set(map(type, values)) == {float}:
             # repr (the shortest round-trip text) is most of the writer's cost: a value equal
             # to the one above it in the column reuses its text. Equal nonzero floats have
             # the same bits, so the same repr; 0.0 and -0.0 compare equal but print apart,

@@ -263,19 +263,26 @@ class _Recording:
                         and slave.type_of(n.split(".", 1)[1]) == kind]
                 if cols:
                     vrs = [slave.vr(names[i].split(".", 1)[1]) for i in cols]
-                    self.plan.append((slave, kind, vrs, cols))
+                    # Real columns of one slave are usually side by side: one slice assignment
+                    span = slice(cols[0], cols[-1] + 1) if kind == "Real" and cols == list(
+                        range(cols[0], cols[-1] + 1)) else None
+                    self.plan.append((slave, kind, vrs, cols, span))
         self._row: list[float] = [0.0] * len(names)
         self._seen: list[Any] = [None] * len(self.plan)  # each plan entry's slave.changes at its last read
 
     def read(self) -> list[float]:
         """The recorded values now, every one a float (a fresh list)."""
         row, seen = self._row, self._seen
-        for j, (slave, kind, vrs, cols) in enumerate(self.plan):
+        for j, (slave, kind, vrs, cols, span) in enumerate(self.plan):
             changes = getattr(slave, "changes", None)
             if changes is not None and changes == seen[j]:
                 continue
             seen[j] = changes
-            for i, v in zip(cols, slave.get_typed(kind, vrs)):
+            values = slave.get_typed(kind, vrs)
+            if span is not None and set(map(type, values)) == {float}:
+                row[span] = values
+                continue
+            for i, v in zip(cols, values):
                 row[i] = float(v)  # Integer and Boolean (0/1) columns too: one number type per row
         return row.copy()
 
