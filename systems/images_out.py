@@ -43,6 +43,9 @@ class ImageSaver(Observer):
         (a recording is never mixed with another).
     component : str
         The camera component (``"camera"`` in the shipped systems).
+    rig : StereoRig, optional
+        The camera's rig; default: read from the camera's parameters (an
+        FMU's; plain blocks in process do not show theirs).
 
     Raises
     ------
@@ -50,8 +53,8 @@ class ImageSaver(Observer):
         The folder holds a recording or cannot be created.
     """
 
-    def __init__(self, folder: str | Path, component: str = "camera") -> None:
-        self.folder, self.component = Path(folder), component
+    def __init__(self, folder: str | Path, component: str = "camera", rig: StereoRig | None = None) -> None:
+        self.folder, self.component, self.rig = Path(folder), component, rig
         if (self.folder / "index.csv").exists():
             raise OutputError(f"{self.folder}: already holds a recording (index.csv); save images into a new folder")
         self.saved = 0
@@ -75,7 +78,7 @@ class ImageSaver(Observer):
         if count == self._last:
             return
         if self._last is None:  # the first step: the rig is known now, from the camera itself
-            rig = StereoRig(*view.get(*_RIG))
+            rig = self.rig or StereoRig(*view.get(*_RIG))
             write_calibration(StereoCalibration.ideal(rig), self.folder / "calibration.yaml")
         self._last = count
         self._save(count, view)

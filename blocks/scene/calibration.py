@@ -283,7 +283,12 @@ class Rectifier:
                       for K, D, Rr in ((c.K1, c.D1, self.R1), (c.K2, c.D2, self.R2))]
 
     def rectify(self, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The rectified pair (bilinear interpolation, black outside the image).
+        """The rectified pair (bicubic interpolation, black outside the image).
+
+        Bicubic, not bilinear: bilinear resampling smooths the texture the
+        SAD matcher needs; on Scenario A's CG pairs through a distorted rig
+        (``tests/systems/test_replay.py``) it cost +14 % position and +11 %
+        attitude RMS error against the CG images, bicubic +5 % and +4 %.
 
         Parameters
         ----------
@@ -295,7 +300,7 @@ class Rectifier:
         left, right : (H, W) ndarray
             Rectified, same dtype.
         """
-        return tuple(cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        return tuple(cv2.remap(img, mx, my, cv2.INTER_CUBIC, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
                      for img, (mx, my) in zip((left, right), self._maps))
 
 
