@@ -252,6 +252,9 @@ class Acquisition:
         coarse_cfg = replace(icp_cfg, max_iterations=cfg.coarse_iterations, max_rotation_deg=180.0,
                              max_translation=1e3, tolerance=1e-3)
         qs = hypotheses(q0)
+        # the score's truncation follows the stereo depth noise (grows as range^2) beyond 20 m
+        rho = max(float(np.linalg.norm(P_all.mean(axis=0))) / 20.0, 1.0)
+        cfg = replace(cfg, truncation=cfg.truncation * rho**2)
         ranked = _coarse(P, self.coarse, self.rig, qs, cfg, coarse_cfg, self.seed)
         refined = []
         for _, q, r in _distinct(ranked, cfg.n_refine, cfg.distinct_deg):

@@ -53,6 +53,25 @@ class FusionConfig:
     reliability: ReliabilityConfig
     max_rejections: int = 3
     history_s: float = 30.0  #: span of the state history [s]
+    #: ICP noise std along x_K, y_K, z_K at ``reference_range`` [m] with the rig mounting D_KC: when
+    #: given, R_r_C grows beyond that range as range (x_K, y_K) and range^2 (depth z_K), the stereo
+    #: error growth; None keeps R_r_C at every range
+    sigma_r_K: np.ndarray | None = None
+    D_KC: np.ndarray | None = None
+    reference_range: float = 20.0
+
+    def R_att_at(self, r_CT_C: np.ndarray) -> np.ndarray:
+        """ICP attitude noise covariance for a measurement at ``r_CT_C`` [rad^2] (grows as range^2)."""
+        rho = float(np.linalg.norm(r_CT_C)) / self.reference_range
+        return self.R_att * rho**4 if self.sigma_r_K is not None and rho > 1.0 else self.R_att
+
+    def R_r_C_at(self, r_CT_C: np.ndarray) -> np.ndarray:
+        """ICP position noise covariance in {C} for a measurement at ``r_CT_C`` [m^2]."""
+        rho = float(np.linalg.norm(r_CT_C)) / self.reference_range
+        if self.sigma_r_K is None or self.D_KC is None or not rho > 1.0:
+            return self.R_r_C
+        s = np.asarray(self.sigma_r_K, float) * np.array([rho, rho, rho * rho])
+        return self.D_KC.T @ np.diag(s**2) @ self.D_KC
 
 
 @dataclass
@@ -219,8 +238,10 @@ class Fusion:
             self._initialize(m, D_CH, q_TI, rates)
             self.fix = (m.t_capture, q_TI)
         else:
-            ip = self.pos.innovation(m.r_CT_C, D_CH, self.cfg.R_r_C)
-            ia = self.att.innovation(q_TI, self.cfg.R_att)
+            R_r = self.cfg.R_r_C_at(m.r_CT_C)
+            ip = self.pos.innovation(m.r_CT_C, D_CH, R_r)
+            R_a = self.cfg.R_att_at(m.r_CT_C)
+            ia = self.att.innovation(q_TI, R_a)
             verdict = classify_gate(ip.nis, ia.nis, self.cfg.reliability)
             if not verdict.reliable:
                 self.rejections += 1
@@ -233,8 +254,8 @@ class Fusion:
                 self._initialize(m, D_CH, q_TI)
                 self.fix = (m.t_capture, q_TI)  # the rate is the guess again: the next image checks it
             else:
-                self.pos.update(m.r_CT_C, D_CH, self.cfg.R_r_C)
-                self.att.update(q_TI, self.cfg.R_att)
+                self.pos.update(m.r_CT_C, D_CH, R_r)
+                self.att.update(q_TI, R_a)
                 self.rejections = 0
         self._replay(m.t_capture, k)
         return verdict
@@ -251,8 +272,8 @@ class Fusion:
         q_TI = canonical((Rotation.from_quat(m.q_TC) * Rotation.from_quat(q_CI)).as_quat())
         now = (self.pos.snapshot(), self.att.snapshot())
         self._go_to(m.t_capture, k)
-        ip = self.pos.innovation(m.r_CT_C, _D_CH(q_CI, q_HI), self.cfg.R_r_C)
-        ia = self.att.innovation(q_TI, self.cfg.R_att)
+        ip = self.pos.innovation(m.r_CT_C, _D_CH(q_CI, q_HI), self.cfg.R_r_C_at(m.r_CT_C))
+        ia = self.att.innovation(q_TI, self.cfg.R_att_at(m.r_CT_C))
         self.pos.restore(now[0])
         self.att.restore(now[1])
         return classify_gate(ip.nis, ia.nis, self.cfg.reliability).reliable
@@ -264,7 +285,7 @@ class Fusion:
             omega = rate_from_fix(self.fix[1], q_TI, dt, self.cfg.I_T)
             # two attitude measurements dt apart: their difference's noise over dt (2 R / dt^2),
             # doubled for the correlation with the attitude at the second one, left out here
-            P_ww = 4.0 * self.cfg.R_att / dt**2
+            P_ww = 4.0 * self.cfg.R_att_at(m.r_CT_C) / dt**2
             v, P_vv = (self.pos.x[3:], self.pos.P[3:, 3:]) if running else (self.cfg.v_TC_H0,
                                                                              self.cfg.sigma_v0**2 * np.eye(3))
             return v, P_vv, omega, P_ww
@@ -274,11 +295,11 @@ class Fusion:
 
     def _initialize(self, m: ImageMeasurement, D_CH: np.ndarray, q_TI: np.ndarray, rates: tuple | None = None) -> None:
         c = self.cfg
-        P_r = D_CH.T @ c.R_r_C @ D_CH
+        P_r = D_CH.T @ c.R_r_C_at(m.r_CT_C) @ D_CH
         v, P_vv, omega, P_ww = rates if rates is not None else (
             c.v_TC_H0, c.sigma_v0**2 * np.eye(3), c.omega_IT_T0, c.sigma_omega0**2 * np.eye(3))
         self.pos.initialize(-D_CH.T @ m.r_CT_C, np.array(v, float), block_diag(P_r, P_vv))
-        self.att.initialize(q_TI, np.array(omega, float), block_diag(c.R_att, P_ww))
+        self.att.initialize(q_TI, np.array(omega, float), block_diag(c.R_att_at(m.r_CT_C), P_ww))
         self.initialized = True
         self.rejections = 0
 

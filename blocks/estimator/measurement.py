@@ -174,7 +174,8 @@ class MeasurementPipeline:
             return failed("no stereo points (empty or untextured image)", **counts)
         with _stopwatch(ms, "icp"):
             res = self.register_points(st.points_C, q0, r0, surf)
-        verdict = classify_icp(res.ok, res.reason, res.n_used, res.residual, self.reliability)
+        verdict = classify_icp(res.ok, res.reason, res.n_used, res.residual, self.reliability,
+                               float(np.linalg.norm(res.r_CT_C)))
         return ImageMeasurement(t_capture, verdict.reliable, verdict.reason, res.r_CT_C.copy(), res.q_TC.copy(),
                                 iterations=res.iterations, residual=float(res.residual), timings_ms=ms, **counts)
 

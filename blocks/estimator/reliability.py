@@ -35,11 +35,22 @@ class ReliabilityConfig:
         Largest accepted ICP RMS residual [m].
     gate_probability : float
         Probability mass inside the NIS gate of each filter, in (0, 1).
+    reference_range : float
+        Range at which ``max_residual`` holds [m]; beyond it the limit grows
+        in proportion to the range (stereo depth noise grows as range^2, the
+        lateral as range: the residual mixes both).
     """
 
     min_points: int = 100
     max_residual: float = 0.2
     gate_probability: float = 0.999
+    reference_range: float = 20.0
+
+    def residual_limit(self, range_m: float | None = None) -> float:
+        """Largest accepted ICP RMS residual at a range [m] (``max_residual`` up to ``reference_range``)."""
+        if range_m is None or not range_m > self.reference_range:
+            return self.max_residual
+        return self.max_residual * range_m / self.reference_range
 
     def __post_init__(self) -> None:
         if not 0.0 < self.gate_probability < 1.0:
@@ -61,7 +72,7 @@ class Classification:
 
 
 def classify_icp(ok: bool, reason: str, n_used: int, residual: float,
-                 config: ReliabilityConfig) -> Classification:
+                 config: ReliabilityConfig, range_m: float | None = None) -> Classification:
     """Checks 2-4 (ICP outcome, points used, residual), before any gating.
 
     Parameters
@@ -76,13 +87,17 @@ def classify_icp(ok: bool, reason: str, n_used: int, residual: float,
         ICP RMS residual [m].
     config : ReliabilityConfig
         Thresholds.
+    range_m : float, optional
+        Measured range [m]: scales the residual limit
+        (:meth:`ReliabilityConfig.residual_limit`).
     """
     if not ok:
         return Classification(False, f"icp: {reason}")
     if n_used < config.min_points:
         return Classification(False, f"icp used {n_used} points < {config.min_points}")
-    if not residual <= config.max_residual:  # also catches NaN
-        return Classification(False, f"icp residual {residual:.3g} m > {config.max_residual:.3g} m")
+    limit = config.residual_limit(range_m)
+    if not residual <= limit:  # also catches NaN
+        return Classification(False, f"icp residual {residual:.3g} m > {limit:.3g} m")
     return Classification(True, "ok")
 
 

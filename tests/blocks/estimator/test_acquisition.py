@@ -1,0 +1,116 @@
+"""Global acquisition: pose from no trusted prior, ambiguity, rate from two attitudes.
+
+Against ground truth: rendered pairs of the default target at random
+attitudes (the renderer's pose is the truth), a box whose 180 deg symmetry
+makes every view ambiguous, and the torque-free propagation for the rate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from rpo.blocks.estimator.acquisition import Acquisition, AcquisitionConfig, hypotheses
+from rpo.blocks.estimator.block import VisionEstimatorBlock
+from rpo.blocks.estimator.front_surface import FrontSurfaceModel
+from rpo.blocks.estimator.fusion import rate_from_fix
+from rpo.blocks.estimator.icp import IcpConfig
+from rpo.blocks.estimator.models import propagate_attitude
+from rpo.blocks.frames import angle_between, dcm
+from rpo.blocks.imagecodec import encode_image
+from rpo.blocks.scene.rig import StereoRig
+from rpo.renderer.render import Renderer
+
+SUN_C = np.array([0.2, 0.9, 0.3]) / np.linalg.norm([0.2, 0.9, 0.3])
+R_TRUE = np.array([0.3, -18.0, 0.2])
+PRIOR_Q, PRIOR_R = np.array([0.0, 0.0, 0.0, 1.0]), np.array([1.5, -16.0, -1.0])  # 2.5 m off, any attitude
+N_POSES = 8
+
+
+@pytest.fixture(scope="module")
+def pipeline():
+    return VisionEstimatorBlock().pipeline
+
+
+@pytest.fixture(scope="module")
+def acquired(pipeline):
+    """(true q_TC, measurement) of acquisitions from random attitudes (seeded)."""
+    ren, out = Renderer(), []
+    for k in range(N_POSES):
+        q = Rotation.random(random_state=100 + k).as_quat()
+        frame = ren.render(R_TRUE, q, SUN_C)
+        out.append((q, pipeline.acquire(0.0, frame.left, frame.right, PRIOR_Q, PRIOR_R)))
+    return out
+
+
+def test_hypotheses_cover_so3_with_the_prior_first():
+    q0 = Rotation.from_euler("xyz", [10, 20, 30], degrees=True).as_quat()
+    qs = hypotheses(q0)
+    assert qs.shape == (60, 4) and np.degrees(angle_between(qs[0], q0)) < 1e-6
+    # covering radius of the icosahedral group: 3000 random attitudes are all within 44 deg of a
+    # hypothesis (measured 43.7 deg), inside the coarse ICP's basin on this target
+    probes, H = Rotation.random(3000, random_state=1), Rotation.from_quat(qs)
+    worst = max(min((p.inv() * H).magnitude()) for p in probes)
+    assert np.degrees(worst) < 44.0, np.degrees(worst)
+
+
+def test_acquisition_from_random_attitudes_is_right_or_ambiguous(acquired):
+    ok = 0
+    for q, m in acquired:
+        att, pos = np.degrees(angle_between(m.q_TC, q)), np.linalg.norm(m.r_CT_C - R_TRUE)
+        if m.ok:
+            assert att <= 2.0 and pos <= 0.1, (att, pos, m.reason)  # never a confident wrong pose
+            ok += 1
+        else:
+            assert m.reason.startswith("acquisition: ambiguous"), m.reason
+        assert m.kind == "acquire"
+    # measured 36/40 unambiguous on this scene (docs/blocks/estimator.md); 8 poses: at least 6
+    assert ok >= 6, [m.reason for _, m in acquired]
+
+
+def test_acquisition_cost_is_reported(acquired):
+    # the bound itself (<= 2 s on 2 cores) is a bench figure; here: the stage is timed
+    assert all(m.timings_ms["acquisition"] > 0 for _, m in acquired)
+
+
+def test_symmetric_box_is_ambiguous_never_confident():
+    box = trimesh.creation.box(extents=(3.0, 2.0, 2.0))  # a 180 deg turn about x_T gives the same view
+    rig = StereoRig()
+    model = FrontSurfaceModel(box, 20000, seed=0)
+    acq = Acquisition(box, rig, IcpConfig(), model, AcquisitionConfig())
+    q = Rotation.from_euler("xyz", [0, 30, 20], degrees=True).as_quat()
+    r = np.array([0.0, -15.0, 0.0])
+    fs = model.visible(q, r, rig, 1500, seed=3)
+    points_C = r + fs.points_T @ dcm(q)  # p_C = r + D_CT X_T
+    points_C += np.random.default_rng(0).normal(0.0, 0.01, points_C.shape)
+    res = acq.acquire(points_C, PRIOR_Q, r + [1.0, 1.0, 0.0])
+    assert not res.ok and res.reason.startswith("ambiguous"), res.reason
+    assert res.ratio < 1.5
+
+
+@pytest.mark.parametrize("omega_deg", [[10.0, -10.0, 10.0], [1.0, -0.5, 0.8], [0.0, 12.0, 0.0]])
+def test_rate_from_two_attitudes_matches_the_torque_free_motion(omega_deg):
+    I_T = np.diag([1300.0, 1700.0, 2000.0])
+    q1, w1 = Rotation.random(random_state=4).as_quat(), np.radians(omega_deg)
+    q2, w2 = propagate_attitude(q1, w1, I_T, 5.0)  # the independent reference: Euler's equations, RK4
+    est = rate_from_fix(q1, q2, 5.0, I_T)
+    np.testing.assert_allclose(est, w2, atol=1e-6)  # noise-free attitudes: the solve's own tolerance
+    if omega_deg[0] == 10.0:  # off a principal axis the body rate changes: a finite difference would miss it
+        assert np.linalg.norm(w2 - w1) > 1e-3
+
+
+def test_block_acquires_from_a_prior_wrong_by_120_deg():
+    q = Rotation.from_euler("xyz", [20, -30, 40], degrees=True).as_quat()
+    frame = Renderer().render(R_TRUE, q, SUN_C)
+    prior = {"q_TC0": (Rotation.from_euler("z", 120, degrees=True) * Rotation.from_quat(q)).as_quat(),
+             "r_CT_C0": R_TRUE + [1.5, 2.0, -1.0]}
+    u = dict(img_left=encode_image(frame.left), img_right=encode_image(frame.right), frame_count=1, t_capture=0.0, q_CI=PRIOR_Q,
+             omega_gyro_C=np.zeros(3), F_C=np.zeros(3), q_HI=PRIOR_Q)
+    y = VisionEstimatorBlock(prior).initialize(0.0, u)
+    assert y["track_state"] == 2 and y["est_valid"] and y["meas_reliable"]
+    assert np.degrees(angle_between(y["q_TC_est"], q)) <= 2.0 and np.linalg.norm(y["r_CT_C_est"] - R_TRUE) <= 0.1
+    # the paper's tracking from the same prior cannot find it: the ICP guard refuses, nothing is valid
+    y = VisionEstimatorBlock({**prior, "acquisition": False}).initialize(0.0, u)
+    assert y["track_state"] == 1 and not y["est_valid"]
