@@ -64,3 +64,41 @@ def project_fmus() -> None:
     from rpo.systems.ssp import read_system
 
     ensure_fmus_built(read_system(SYSTEMS / "proximity.ssd"))
+
+
+@pytest.fixture(scope="session")
+def make_replay_folder():
+    """``make(folder, times=(0, 5, 10), rig=StereoRig(64, 48), truth=True) -> pairs``: a small replay folder.
+
+    Random 8-bit pairs as PNG, ``index.csv`` (with the r_CT_C and q_TC truth
+    columns, ``r_CT_C[1] = 0.1 k`` for frame k) and the rig's ideal
+    ``calibration.yaml`` (the format of ``docs/images.md``).
+    """
+    import csv
+
+    import cv2
+    import numpy as np
+
+    from rpo.blocks.scene.calibration import StereoCalibration, write_calibration
+    from rpo.blocks.scene.rig import StereoRig
+
+    header = ["frame", "t_capture", "left", "right", "r_CT_C[1]", "r_CT_C[2]", "r_CT_C[3]",
+              "q_TC[1]", "q_TC[2]", "q_TC[3]", "q_TC[4]"]
+
+    def make(folder: Path, times=(0.0, 5.0, 10.0), rig=StereoRig(64, 48, 35.0, 0.4), truth: bool = True) -> list:
+        rng = np.random.default_rng(1)
+        (folder / "left").mkdir(parents=True)
+        (folder / "right").mkdir()
+        rows, pairs = [], []
+        for k, t in enumerate(times, start=1):
+            pair = [rng.integers(0, 256, (rig.height, rig.width), dtype=np.uint8) for _ in range(2)]
+            for side, img in zip(("left", "right"), pair):
+                cv2.imwrite(str(folder / side / f"{k:06d}.png"), img)
+            pairs.append(pair)
+            row = [k, repr(t), f"left/{k:06d}.png", f"right/{k:06d}.png"]
+            rows.append(row + ([0.1 * k, -18.0, 0.0, 0.0, 0.0, 0.0, 1.0] if truth else []))
+        with open(folder / "index.csv", "w", newline="") as f:
+            csv.writer(f).writerows([header if truth else header[:4], *rows])
+        write_calibration(StereoCalibration.ideal(rig), folder / "calibration.yaml")
+        return pairs
+    return make

@@ -14,29 +14,7 @@ from rpo.blocks.replay import ReplayBlock, SequenceError, end_of_sequence
 from rpo.blocks.scene.calibration import CalibrationError, StereoCalibration, write_calibration
 from rpo.blocks.scene.rig import StereoRig
 
-RIG = StereoRig(64, 48, 35.0, 0.4)
-HEADER = ["frame", "t_capture", "left", "right", "r_CT_C[1]", "r_CT_C[2]", "r_CT_C[3]",
-          "q_TC[1]", "q_TC[2]", "q_TC[3]", "q_TC[4]"]
-
-
-def make_folder(folder: Path, times=(0.0, 5.0, 10.0), rig: StereoRig = RIG, truth: bool = True) -> list:
-    """A small replay folder: random 8-bit pairs, an index (with truth) and the ideal calibration."""
-    rng = np.random.default_rng(1)
-    (folder / "left").mkdir(parents=True)
-    (folder / "right").mkdir()
-    rows, pairs = [], []
-    for k, t in enumerate(times, start=1):
-        pair = [rng.integers(0, 256, (rig.height, rig.width), dtype=np.uint8) for _ in range(2)]
-        for side, img in zip(("left", "right"), pair):
-            cv2.imwrite(str(folder / side / f"{k:06d}.png"), img)
-        pairs.append(pair)
-        row = [k, repr(t), f"left/{k:06d}.png", f"right/{k:06d}.png"]
-        rows.append(row + ([0.1 * k, -18.0, 0.0, 0.0, 0.0, 0.0, 1.0] if truth else []))
-    with open(folder / "index.csv", "w", newline="") as f:
-        csv.writer(f).writerows([HEADER if truth else HEADER[:4], *rows])
-    write_calibration(StereoCalibration.ideal(rig), folder / "calibration.yaml")
-    return pairs
-
+RIG = StereoRig(64, 48, 35.0, 0.4)  # what make_replay_folder writes by default
 
 def rewrite_index(folder: Path, edit) -> None:
     with open(folder / "index.csv", newline="") as f:
@@ -46,8 +24,8 @@ def rewrite_index(folder: Path, edit) -> None:
         csv.writer(f).writerows(rows)
 
 
-def test_publishes_the_latest_pair_at_or_before_t(tmp_path):
-    pairs = make_folder(tmp_path)
+def test_publishes_the_latest_pair_at_or_before_t(make_replay_folder, tmp_path):
+    pairs = make_replay_folder(tmp_path)
     block = ReplayBlock({"folder": str(tmp_path)})
     y = block.initialize(0.0, {})
     assert y["frame_count"] == 1 and y["t_capture"] == 0.0 and y["truth_known"]
@@ -62,8 +40,8 @@ def test_publishes_the_latest_pair_at_or_before_t(tmp_path):
     assert block.step(100.0, 0.5, {})["frame_count"] == 3  # at_end="hold": the last pair stays
 
 
-def test_at_end_stop_refuses_the_first_step_after_the_last_pair(tmp_path):
-    make_folder(tmp_path)
+def test_at_end_stop_refuses_the_first_step_after_the_last_pair(make_replay_folder, tmp_path):
+    make_replay_folder(tmp_path)
     block = ReplayBlock({"folder": str(tmp_path), "at_end": "stop"})
     block.initialize(0.0, {})
     assert block.step(10.0, 0.5, {})["frame_count"] == 3
@@ -73,8 +51,8 @@ def test_at_end_stop_refuses_the_first_step_after_the_last_pair(tmp_path):
     assert end_of_sequence({"folder": str(tmp_path), "at_end": "hold"}) is None
 
 
-def test_before_the_first_capture_there_is_no_pair_and_time_offset_shifts(tmp_path):
-    make_folder(tmp_path, times=(1000.0, 1005.0), truth=False)
+def test_before_the_first_capture_there_is_no_pair_and_time_offset_shifts(make_replay_folder, tmp_path):
+    make_replay_folder(tmp_path, times=(1000.0, 1005.0), truth=False)
     block = ReplayBlock({"folder": str(tmp_path), "time_offset": 997.0})
     y = block.initialize(0.0, {})
     assert y["frame_count"] == 0 and y["img_left"] == "" and not y["truth_known"]
@@ -82,8 +60,8 @@ def test_before_the_first_capture_there_is_no_pair_and_time_offset_shifts(tmp_pa
     assert y["frame_count"] == 1 and y["t_capture"] == 3.0 and not y["truth_known"]
 
 
-def test_a_distorted_calibration_rectifies_the_pair(tmp_path):
-    make_folder(tmp_path)
+def test_a_distorted_calibration_rectifies_the_pair(make_replay_folder, tmp_path):
+    make_replay_folder(tmp_path)
     c = StereoCalibration(RIG.K, [-0.2, 0.05, 0.001, 0.001, 0.0], RIG.K, np.zeros(5), np.eye(3),
                           [-0.4, 0.0, 0.0], 64, 48)
     write_calibration(c, tmp_path / "calibration.yaml")
@@ -95,8 +73,8 @@ def test_a_distorted_calibration_rectifies_the_pair(tmp_path):
                                   cv2.imread(str(tmp_path / "right" / "000001.png"), cv2.IMREAD_UNCHANGED))
 
 
-def test_colour_images_are_converted_to_grey(tmp_path):
-    make_folder(tmp_path)
+def test_colour_images_are_converted_to_grey(make_replay_folder, tmp_path):
+    make_replay_folder(tmp_path)
     bgr = np.random.default_rng(2).integers(0, 256, (48, 64, 3), dtype=np.uint8)
     cv2.imwrite(str(tmp_path / "left" / "000001.png"), bgr)
     y = ReplayBlock({"folder": str(tmp_path)}).initialize(0.0, {})
@@ -108,16 +86,16 @@ def _one_line(exc_info, *words):
     assert "\n" not in text and all(w in text for w in words), text
 
 
-def test_missing_folder_index_image_or_calibration(tmp_path):
+def test_missing_folder_index_image_or_calibration(make_replay_folder, tmp_path):
     with pytest.raises(SequenceError) as info:
         ReplayBlock({"folder": str(tmp_path / "nowhere")})
     _one_line(info, "nowhere: replay folder not found")
-    make_folder(tmp_path / "a")
+    make_replay_folder(tmp_path / "a")
     (tmp_path / "a" / "right" / "000002.png").unlink()
     with pytest.raises(SequenceError) as info:
         ReplayBlock({"folder": str(tmp_path / "a")})
     _one_line(info, "right/000002.png: right image of frame 2 not found", "index.csv line 3")
-    make_folder(tmp_path / "b")
+    make_replay_folder(tmp_path / "b")
     (tmp_path / "b" / "calibration.yaml").unlink()
     with pytest.raises(CalibrationError) as info:
         ReplayBlock({"folder": str(tmp_path / "b")})
@@ -129,16 +107,16 @@ def test_missing_folder_index_image_or_calibration(tmp_path):
 
 
 @pytest.mark.parametrize("t2, word", [("0.0", "duplicate"), ("-1.0", "decreasing")])
-def test_times_must_increase(tmp_path, t2, word):
-    make_folder(tmp_path)
+def test_times_must_increase(make_replay_folder, tmp_path, t2, word):
+    make_replay_folder(tmp_path)
     rewrite_index(tmp_path, lambda rows: [r if r[0] != "2" else [r[0], t2, *r[2:]] for r in rows])
     with pytest.raises(SequenceError) as info:
         ReplayBlock({"folder": str(tmp_path)})
     _one_line(info, "index.csv", f"{word} capture time at frame 2")
 
 
-def test_bad_index_cells_and_columns(tmp_path):
-    make_folder(tmp_path)
+def test_bad_index_cells_and_columns(make_replay_folder, tmp_path):
+    make_replay_folder(tmp_path)
     rewrite_index(tmp_path, lambda rows: [r if r[0] != "3" else [r[0], "soon", *r[2:]] for r in rows])
     with pytest.raises(SequenceError) as info:
         ReplayBlock({"folder": str(tmp_path)})
@@ -149,8 +127,8 @@ def test_bad_index_cells_and_columns(tmp_path):
     _one_line(info, "missing column(s) ['frame']")
 
 
-def test_wrong_size_and_16_bit_images_name_the_file(tmp_path):
-    make_folder(tmp_path)
+def test_wrong_size_and_16_bit_images_name_the_file(make_replay_folder, tmp_path):
+    make_replay_folder(tmp_path)
     cv2.imwrite(str(tmp_path / "right" / "000002.png"), np.zeros((40, 64), np.uint8))
     cv2.imwrite(str(tmp_path / "left" / "000003.png"), np.zeros((48, 64), np.uint16))
     block = ReplayBlock({"folder": str(tmp_path)})
@@ -163,8 +141,8 @@ def test_wrong_size_and_16_bit_images_name_the_file(tmp_path):
     _one_line(info, "left/000003.png: uint16 image", ">> 4")
 
 
-def test_a_calibration_for_another_image_size_is_refused(tmp_path):
-    make_folder(tmp_path)
+def test_a_calibration_for_another_image_size_is_refused(make_replay_folder, tmp_path):
+    make_replay_folder(tmp_path)
     write_calibration(StereoCalibration.ideal(StereoRig(640, 480, 35.0, 0.4)), tmp_path / "big.yaml")
     block = ReplayBlock({"folder": str(tmp_path), "calibration": str(tmp_path / "big.yaml")})
     with pytest.raises(SequenceError) as info:
@@ -172,7 +150,7 @@ def test_a_calibration_for_another_image_size_is_refused(tmp_path):
     _one_line(info, "left/000001.png: image is 64x48 px", "big.yaml) is for 640x480")
 
 
-def test_bad_parameters_and_no_folder(tmp_path):
+def test_bad_parameters_and_no_folder():
     with pytest.raises(ValueError, match="at_end must be one of"):
         ReplayBlock({"at_end": "loop"})
     block = ReplayBlock()  # what the FMU's model description is built from
