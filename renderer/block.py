@@ -10,6 +10,15 @@ Images leave as ``String`` values, 8-bit grey, lossless, in the codec the
 ``image_codec`` parameter names (:mod:`rpo.blocks.imagecodec`: ``raw``, the
 default, or base64 ``png``; timings in ``bench/bench_codec.py``). A target outside the field of view or
 behind the cameras gives valid black images with ``target_in_fov`` False.
+
+Exposure: fixed (``exposure``) or, with ``auto_exposure``, metered on each
+picture of the target (:func:`rpo.renderer.lighting.metered_exposure`: the
+``ae_percentile`` of the target's radiance mapped to ``ae_target_dn``,
+within ``exposure_min``..``exposure_max``, at most ``ae_max_step`` times the
+previous picture's); the ``exposure_used`` output says which was used (the
+parameter ``exposure`` keeps its name, so the output has another). The Sun in
+or near the field shows as a saturated disk with glare
+(:mod:`rpo.renderer.glare`) and ``sun_in_fov`` says it is in the field.
 """
 
 from __future__ import annotations
@@ -23,6 +32,10 @@ from rpo.blocks.scene.rig import StereoRig
 from rpo.blocks.scene.target import target_from_spec
 from rpo.renderer.lighting import Sensor
 from rpo.renderer.render import Renderer, StereoFrame
+
+#: Off by default: on, the nominal closed loop and scenario A came out worse (docs/renderer.md,
+#: "Auto-exposure and the Sun"); switch it on for off-nominal lighting (backlit, grazing).
+AUTO_EXPOSURE = False
 
 SPEC = BlockSpec(
     name="camera",
@@ -38,6 +51,10 @@ SPEC = BlockSpec(
         Port("frame_count", "1", 1, "images taken so far (1 after initialisation)", default=0, kind="integer"),
         Port("t_capture", "s", 1, "capture time of the current images"),
         Port("target_in_fov", "1", 1, "target covers >= 1 pixel in both images", default=False, kind="boolean"),
+        Port("exposure_used", "1", 1, "relative exposure of the current images (metered with auto_exposure)",
+             default=0.9),
+        Port("sun_in_fov", "1", 1, "the Sun's direction lies in the left or right field of view", default=False,
+             kind="boolean"),
     ),
     params=(
         Param("width", "px", 1, 640, "image width", kind="integer", lower=2),
@@ -45,7 +62,17 @@ SPEC = BlockSpec(
         Param("hfov_deg", "deg", 1, 35.0, "full horizontal field of view", positive=True, upper=179.0),
         Param("baseline", "m", 1, 0.4, "stereo baseline along x_K", positive=True),
         Param("noise", "DN", 1, 1.0, "read noise standard deviation", lower=0.0),
-        Param("exposure", "1", 1, 0.9, "relative exposure (1: white face lit head-on = 255 DN)", positive=True),
+        Param("exposure", "1", 1, 0.9, "relative exposure (1: white face lit head-on = 255 DN); with "
+              "auto_exposure the first picture's start", positive=True),
+        Param("auto_exposure", "1", 1, AUTO_EXPOSURE, "meter the exposure on each picture of the target",
+              kind="boolean"),
+        Param("ae_target_dn", "DN", 1, 200.0, "grey level the metered percentile is mapped to", positive=True,
+              upper=255.0),
+        Param("ae_percentile", "%", 1, 99.0, "metered percentile of the target's radiance", positive=True,
+              upper=100.0),
+        Param("exposure_min", "1", 1, 0.05, "lowest auto-exposure", positive=True),
+        Param("exposure_max", "1", 1, 50.0, "highest auto-exposure", positive=True),
+        Param("ae_max_step", "1", 1, 4.0, "largest exposure ratio between successive pictures", lower=1.0),
         Param("seed", "1", 1, 0, "read-noise seed (frame k uses stream (seed, k))", kind="integer", lower=0),
         Param("target", "1", 1, "", "target mesh file (OBJ/STL/GLB/PLY) in {T}; '' = default satellite",
               kind="string"),
@@ -73,8 +100,7 @@ class CameraBlock(Block):
         super().__init__(params)
         p = self.params
         self.rig = StereoRig(p["width"], p["height"], p["hfov_deg"], p["baseline"])
-        self.renderer = Renderer(target_from_spec(p["target"], p["target_scale"]), self.rig,
-                                 Sensor(exposure=p["exposure"], read_noise=p["noise"], seed=p["seed"]))
+        self.renderer = Renderer(target_from_spec(p["target"], p["target_scale"]), self.rig, _sensor(p))
         if p["image_codec"] not in CODECS:
             raise ParameterError(f"camera: image_codec must be one of {CODECS}, got {p['image_codec']!r}")
         self.codec = p["image_codec"]
@@ -84,6 +110,7 @@ class CameraBlock(Block):
     def initialize(self, t0: float, u: dict[str, Any]) -> dict[str, Any]:
         """Reset the counter and take the first picture at ``t0``."""
         self.frame_count = 0
+        self.renderer.reset()
         self._last = self._capture(t0, u)
         return self._last
 
@@ -102,4 +129,12 @@ class CameraBlock(Block):
         self.frame_count += 1
         self.last_frame = frame
         return {"img_left": encode_image(frame.left, self.codec), "img_right": encode_image(frame.right, self.codec),
-                "frame_count": self.frame_count, "t_capture": float(t), "target_in_fov": frame.in_fov}
+                "frame_count": self.frame_count, "t_capture": float(t), "target_in_fov": frame.in_fov,
+                "exposure_used": float(frame.exposure), "sun_in_fov": bool(frame.sun_in_fov)}
+
+
+def _sensor(p: dict[str, Any]) -> Sensor:
+    """The sensor model of the camera parameters ``p``."""
+    return Sensor(exposure=p["exposure"], read_noise=p["noise"], seed=p["seed"], auto_exposure=bool(p["auto_exposure"]),
+                  ae_target_dn=p["ae_target_dn"], ae_percentile=p["ae_percentile"], exposure_min=p["exposure_min"],
+                  exposure_max=p["exposure_max"], ae_max_step=p["ae_max_step"])

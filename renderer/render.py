@@ -2,8 +2,9 @@
 
 Pipeline per frame: sun direction into {T}; per camera a G-buffer from the
 geometry back end (``raster``: numba z-buffer + shadow map, the default;
-``rays``: embree), then the shared numba MLI shader and the sensor model
-(exposure, seeded read noise, 8-bit quantisation).
+``rays``: embree), then the shared numba MLI shader, the Sun's disk and glare when it is in or
+near the field (:mod:`rpo.renderer.glare`) and the sensor model (fixed or
+metered exposure, seeded read noise, 8-bit quantisation).
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ from rpo.blocks.frames import dcm
 from rpo.blocks.scene.rig import D_KC, StereoRig
 from rpo.blocks.scene.target import TargetModel, default_target
 from rpo.renderer._jit import kernels
-from rpo.renderer.lighting import Lighting, Sensor, sun_in_T
+from rpo.renderer.glare import add_sun, pixel_rays
+from rpo.renderer.lighting import Lighting, Sensor, metered_exposure, sun_in_T
 from rpo.renderer.materials import TABLE
 
 BACKENDS = ("raster", "rays")
@@ -38,6 +40,10 @@ class StereoFrame:
         Target pixels of the left / right image.
     in_fov : bool
         The target covers at least one pixel in both images.
+    exposure : float
+        Relative exposure both images were taken with.
+    sun_in_fov : bool
+        The Sun's direction lies in the left or right field of view.
     """
 
     left: np.ndarray
@@ -45,6 +51,8 @@ class StereoFrame:
     depth: np.ndarray
     mask: np.ndarray
     mask_right: np.ndarray
+    exposure: float = 0.9
+    sun_in_fov: bool = False
 
     @property
     def in_fov(self) -> bool:
@@ -90,6 +98,12 @@ class Renderer:
             self.backend = RayBackend(self.target, rig, lighting)
         self._intr = np.array([rig.fx, rig.fy, rig.cx, rig.cy])
         self._rad = np.empty((rig.height, rig.width), np.float32)
+        self._rays = None  # pixel rays for the Sun's glare, made on first need
+        self.exposure: float | None = None  # exposure of the last picture (auto-exposure state)
+
+    def reset(self) -> None:
+        """Forget the auto-exposure state: the next picture is metered afresh."""
+        self.exposure = None
 
     def render(self, r_CT_C: np.ndarray, q_TC: np.ndarray, sun_C: np.ndarray, frame: int = 0) -> StereoFrame:
         """Render the pair for one relative pose.
@@ -120,8 +134,9 @@ class Renderer:
         # has produced its first outputs): render by Earth albedo alone, not an error
         eclipse = sun.shape == (3,) and np.isfinite(sun).all() and np.linalg.norm(sun) < 1e-12
         sun_T = sun_in_T(np.array([0.0, 1.0, 0.0]) if eclipse else sun, q)
+        sun_K = None if eclipse else D_KC @ (sun / np.linalg.norm(sun))  # cameras are parallel to {K}
         self.backend.prepare(sun_T)
-        out = []
+        out, sun_seen = [], False
         for cam in (0, 1):
             R, t = camera_pose(self.rig, r, q, cam)
             depth, fbuf, lit = self.backend.view(R, t)
@@ -133,7 +148,17 @@ class Renderer:
                          self.target.face_normals, self.target.face_material, TABLE, sun_T,
                          self.lighting.earth_albedo, self._rad)
             s = self.sensor
-            self.k.expose(self._rad, s.gain, s.read_noise, int(s.seed), int(frame), cam, img)
+            if cam == 0:  # metered on the left picture, before the Sun is added; both cameras share it
+                self.exposure = metered_exposure(self._rad, fbuf >= 0, s, self.exposure)
+            if sun_K is not None:
+                sun_seen |= self._add_sun(fbuf >= 0, sun_K)
+            self.k.expose(self._rad, 255.0 * self.exposure, s.read_noise, int(s.seed), int(frame), cam, img)
             out.append((img, depth, fbuf >= 0))
         (left, depth, mask), (right, _, mask_r) = out
-        return StereoFrame(left, right, depth, mask, mask_r)
+        return StereoFrame(left, right, depth, mask, mask_r, self.exposure, sun_seen)
+
+    def _add_sun(self, target: np.ndarray, sun_K: np.ndarray) -> bool:
+        """The Sun's disk and glare into the current radiance; True if in the field."""
+        if self._rays is None:
+            self._rays = pixel_rays(self.rig)
+        return add_sun(self._rad, target, sun_K, self.rig, self.lighting, self._rays)

@@ -17,6 +17,9 @@ search; this module adds what the paper puts around it:
   (OpenCV does not expose the SAD curve; uniqueness is its discrete stand-in
   for a sharp minimum) plus a LoG-energy mask computed here;
 * a dark-sky gate (no texture, no match: drop pixels darker than a threshold);
+  this gate and the texture thresholds follow the image's bright level, and
+  a pair with a large saturated area (the Sun in view) is refused
+  (:mod:`rpo.blocks.estimator.image_quality`);
 * reprojection by pinhole maths, 3-D position thresholding (depth gate) and
   thinning to a point budget (the paper keeps 1/30 of the points).
 
@@ -35,6 +38,7 @@ import cv2
 import numpy as np
 
 from rpo.blocks.errors import ParameterError, PortError
+from rpo.blocks.estimator.image_quality import check_glare, relative_config
 from rpo.blocks.estimator.stereo_config import StereoConfig  # re-exported: the stereo API in one import
 from rpo.blocks.estimator.stereo_roi import crop_slices
 from rpo.blocks.estimator.subpixel import refine_disparity
@@ -316,13 +320,24 @@ def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoC
     Raises
     ------
     PortError
-        Wrong image size, dtype or type.
+        Wrong image size, dtype or type; or
+        :class:`~rpo.blocks.estimator.image_quality.ImageQualityError`
+        (a PortError) for a pair with more than ``config.max_saturated``
+        of its pixels saturated.
+
+    Notes
+    -----
+    The gates of ``config`` are scaled to the left image's bright level when
+    ``config.relative_gates`` (:func:`~rpo.blocks.estimator.image_quality.relative_config`);
+    :func:`disparity_map` takes its configuration as given.
 
     References
     ----------
     Terui, §2.3, eqs. (1)-(3); Fig. 5.
     """
     left, right = _checked_pair(left, right, rig, config)
+    check_glare(left, right, config.max_saturated)
+    config = relative_config(left, config)  # whole image: a crop's statistics would depend on the ROI
     # the sub-pixel refinement runs after the thinning, on the kept pixels only
     disp = _coarse_disparity(left, right, config, roi)
     if disp is None:

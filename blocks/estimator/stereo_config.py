@@ -51,7 +51,16 @@ class StereoConfig:
         Minimum mean |LoG| of the left image over the window [grey levels];
         0 disables (texture mask beyond OpenCV).
     dark_threshold : int
-        Dark-sky gate: left pixels darker than this grey level are dropped.
+        Dark-sky gate: left pixels darker than this grey level are dropped
+        (with ``relative_gates``: its upper bound).
+    relative_gates : bool
+        Scale the dark gate, texture threshold and LoG-energy mask to the
+        left image's bright level (:mod:`rpo.blocks.estimator.image_quality`).
+    dark_fraction : float
+        Relative dark gate: this share of the bright level, in [0, 1).
+    max_saturated : float
+        Refuse a pair with more than this share of saturated pixels (the Sun
+        or its glare in view), in [0, 1] (1: never).
     z_min, z_max : float
         Depth gate along the boresight z_K [m] (3-D position thresholding).
     thin_fraction : float
@@ -79,6 +88,9 @@ class StereoConfig:
     median_ksize: int = 5
     log_energy_min: float = 0.0
     dark_threshold: int = 8
+    relative_gates: bool = True
+    dark_fraction: float = 0.05
+    max_saturated: float = 0.01
     z_min: float = 1.0
     z_max: float = 60.0
     thin_fraction: float = 1.0 / 30.0
@@ -106,5 +118,8 @@ class StereoConfig:
         if self.max_points < 0 or self.log_sigma <= 0 or self.uniqueness_ratio < 0 or self.subpixel_sigma < 0:
             problems.append("max_points, log_sigma, uniqueness_ratio, subpixel_sigma must be non-negative"
                             " (log_sigma > 0)")
+        if not (0.0 <= self.dark_fraction < 1.0 and 0.0 <= self.max_saturated <= 1.0):
+            problems.append(f"dark_fraction={self.dark_fraction} (in [0, 1)), max_saturated={self.max_saturated}"
+                            " (in [0, 1])")
         if problems:
             raise ParameterError("StereoConfig: " + "; ".join(problems))
