@@ -12,12 +12,12 @@ from rpo.fmus.units import BASE_UNITS, UNITS
 
 pytestmark = pytest.mark.fmu
 
-NAMES = ("RpoCamera", "RpoController", "RpoDynamics", "RpoEstimator")
+NAMES = ("RpoCamera", "RpoController", "RpoDynamics", "RpoEstimator", "RpoImageReplay")
 
 
 @pytest.fixture(scope="module")
 def built(fmu_dir):
-    """``{name: (fmu path, FMU class)}`` for the four project FMUs, built once."""
+    """``{name: (fmu path, FMU class)}`` for the project FMUs, built once."""
     from rpo.fmus.build import build_fmu
     from rpo.fmus.docgen import fmu_classes
 
