@@ -112,18 +112,15 @@ def nutating_report(structure, result, out_dir: Path, images: dict | None = None
                                      np.abs(err).max(axis=0).tolist()),
         "position_error_rms_T": ("vision: position error in {T} after settling, RMS X,Y,Z [m]",
                                  np.sqrt((err ** 2).mean(axis=0)).tolist()),
-        "theta_LOS max after settling [deg]": float(np.nanmax(e["theta_LOS_deg"][after], initial=np.nan)),
+        "theta_LOS max after settling [deg]": _stat(np.nanmax, e["theta_LOS_deg"][after]),
         "tracking_error_max_abs_T": ("truth feedback: error in {T} after settling, max |X|,|Y|,|Z| [m]",
                                      np.abs(tw_err).max(axis=0).tolist()),
-        "truth theta_LOS max after settling [deg]": float(np.nanmax(tw["theta_LOS_deg"][tw_after],
-                                                                     initial=np.nan)),
+        "truth theta_LOS max after settling [deg]": _stat(np.nanmax, tw["theta_LOS_deg"][tw_after]),
         "delta_v": ("vision: delta-v of the thrusters [m/s]", float(e["dv"][-1])),
         "truth delta-v [m/s]": float(tw["dv"][-1]),
         "delta-v vision / truth [1]": float(e["dv"][-1] / tw["dv"][-1]) if tw["dv"][-1] > 0 else float("nan"),
-        "rate estimation error after convergence, max [deg/s]": float(np.max(e["rate_err_deg"][conv],
-                                                                             initial=np.nan)),
-        "rate estimation error after convergence, median [deg/s]": float(np.median(e["rate_err_deg"][conv]))
-        if conv.any() else float("nan"),
+        "rate estimation error after convergence, max [deg/s]": _stat(np.max, e["rate_err_deg"][conv]),
+        "rate estimation error after convergence, median [deg/s]": _stat(np.median, e["rate_err_deg"][conv]),
         "sync infeasible samples [1]": int(np.sum(s["controller.sync_feasible"] < 0.5)),
         "images_processed": ("images processed", n_img),
         "measurements_reliable": ("measurements reliable", reliable_count(s)),
@@ -139,6 +136,11 @@ def nutating_report(structure, result, out_dir: Path, images: dict | None = None
         fig14(structure, s, images, out_dir / "fig14_images.png",
               "Scenario C: left images, measured points (blue) and matched model points (red)")
     return summary
+
+
+def _stat(f, x: np.ndarray) -> float:
+    """``f(x)`` as a float, NaN for an empty ``x`` (a run shorter than the settling)."""
+    return float(f(x)) if x.size else float("nan")
 
 
 def _paths(e, path: Path) -> None:
@@ -171,13 +173,16 @@ def _errors(e, tw, settle: float, path: Path) -> None:
         ax_e.plot(e["t"], e["err_T"][:, i], lw=1, color=f"C{i}", label=f"{name} vision")
         ax_e.plot(tw["t"], tw["err_T"][:, i], lw=0.8, ls="--", color=f"C{i}", label=f"{name} truth")
     ax_e.axhspan(-0.5, 0.5, color="0.9", zorder=0)
-    ax_e.set_ylim(-1.5, 1.5)
+    lim = max(0.6, 1.1 * float(np.nanmax(np.abs(e["err_T"][e["t"] >= 10.0]), initial=0.0)))
+    ax_e.set_ylim(-lim, lim)
     ax_e.set_ylabel("chaser - reference [m]")
     ax_e.set_title("error per axis in {T} (grey: the 0.5 m target after settling)", fontsize=9)
     ax_e.legend(loc="upper right", fontsize=7, ncol=3)
     ax_los.plot(e["t"], e["theta_LOS_deg"], "C4", lw=1, label="vision")
     ax_los.plot(tw["t"], tw["theta_LOS_deg"], "k--", lw=0.8, label="truth")
-    ax_los.set_ylim(0, 3), ax_los.set_ylabel("θ_LOS [deg]"), ax_los.legend(fontsize=7)
+    ax_los.axhline(1.0, c="k", ls=":", lw=1)  # the issue's 1 deg
+    ax_los.set_ylim(0, max(1.2, 1.1 * float(np.nanmax(e["theta_LOS_deg"][e["t"] >= 10.0], initial=0.0))))
+    ax_los.set_ylabel("θ_LOS [deg]"), ax_los.legend(fontsize=7)
     ax_dv.plot(e["t"], e["dv"], "C0", label=f"vision {e['dv'][-1]:.2f} m/s")
     ax_dv.plot(tw["t"], tw["dv"], "k--", label=f"truth {tw['dv'][-1]:.2f} m/s")
     ax_dv2 = ax_dv.twinx()

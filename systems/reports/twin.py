@@ -1,4 +1,4 @@
-"""A system's plant and controller rerun on true states, as plain blocks in this process.
+"""A system as plain blocks in this process; its plant and controller on true states.
 
 Scenario C compares the Δv its vision loop spends with what the same
 manoeuvre costs on true states. Rather than a second FMU run, the report
@@ -45,6 +45,36 @@ def block_params(spec, raw: dict) -> dict:
                 vals[k] = raw.get(f"{p.name}[{k + 1}]", vals[k])
             out[p.name] = vals
     return out
+
+
+def plain_system(structure) -> BlockSystem:
+    """Every component of a system as its plain block, wired as the system is.
+
+    Parameters
+    ----------
+    structure : SystemStructure
+        A system of the project's FMUs (``dynamics``, ``camera``,
+        ``estimator``, ``controller``), its parameter values and steps used.
+
+    Returns
+    -------
+    BlockSystem
+        Run it with :func:`~rpo.systems.master.inprocess.simulate_blocks`:
+        the same master and numbers as the FMUs, without FMI, so a test or a
+        debugger sees the blocks themselves.
+    """
+    from rpo.blocks.estimator.block import VisionEstimatorBlock  # the vision blocks load only when asked
+    from rpo.renderer.block import CameraBlock
+
+    classes = {"dynamics": DynamicsBlock, "camera": CameraBlock, "estimator": VisionEstimatorBlock,
+               "controller": ControllerBlock}
+    s = BlockSystem(structure.name, base_step=structure.base_step, stop_time=structure.stop_time)
+    for c in structure.components:
+        cls = classes[c.name]
+        s.add(c.name, cls(block_params(cls.spec, c.params)), structure.step_of(c))
+    s.initialization_order = list(structure.initialization_order)
+    s.connections.extend(structure.connections)
+    return s
 
 
 def truth_twin(structure, stop_time: float | None = None, record=None):

@@ -4,7 +4,8 @@ The full 900 s run is ``rpo run nutating_follow`` (its report writes the
 numbers and figures). Here: the committed files against their builders, the
 truth-feedback loop over the synchronisation and 120 s of synchronised hold
 (plain blocks, seconds), the refusal of an infeasible hold, and the vision
-loop on a compressed time table through the FMUs (slow).
+loop on a compressed time table (the system's blocks in this process, the
+same master: slow, ~1 min).
 """
 
 from __future__ import annotations
@@ -17,13 +18,13 @@ import pytest
 from rpo.blocks.controller import ControllerBlock
 from rpo.blocks.errors import ParameterError
 from rpo.blocks.frames import dcm
+from rpo.systems.master.inprocess import simulate_blocks
 from rpo.systems.master.options import RunOptions
-from rpo.systems.master.run import simulate_system
 from rpo.systems.nutating import BUILDERS, NUTATION, OMEGA0, nutating_follow
 from rpo.systems.library import SYSTEMS
 from rpo.systems.reports.nutating import image_observers, nutating_report, reference_in_H, series
 from rpo.systems.reports.truth_loop import truth_loop_series
-from rpo.systems.reports.twin import block_params, truth_twin
+from rpo.systems.reports.twin import block_params, plain_system, truth_twin
 from rpo.systems.reports.common import vector
 from rpo.systems.ssp import read_system
 
@@ -85,24 +86,23 @@ def test_an_infeasible_hold_is_refused_before_the_run(project_fmus):
     assert 0.0 < ControllerBlock(ctl).sync.s_max < 1.0
 
 
-# -- vision in the loop, compressed time table (FMUs) ------------------------------------------
+# -- vision in the loop, compressed time table ------------------------------------------------
 COMPRESSED = {"wp_t": [0.0, 20.0, 100.0, 150.0, 250.0, 330.0, 331.0, 332.0],
               "sync_t": [100.0, 150.0, 1e9, 1e9 + 1.0]}
 
 
 @pytest.fixture(scope="module")
-def vision(shipped):
-    structure = shipped("nutating_follow")
+def vision(project_fmus):
+    structure = nutating_follow(stop_time=330.0)
     ctl = structure.component("controller").params
     for name, values in COMPRESSED.items():
         for i, v in enumerate(values, start=1):
             ctl[f"{name}[{i}]"] = v
     grab = image_observers(structure)
-    r = simulate_system(structure, RunOptions(stop_time=330.0, observers=tuple(grab)))
+    r = simulate_blocks(plain_system(structure), RunOptions(stop_time=330.0, observers=tuple(grab)))
     return structure, r, grab
 
 
-@pytest.mark.fmu
 @pytest.mark.slow
 def test_vision_loop_follows_within_half_a_metre(vision):
     structure, r, _ = vision
@@ -114,7 +114,6 @@ def test_vision_loop_follows_within_half_a_metre(vision):
     assert r.samples["estimator.est_valid"][e["t"] >= 20.0].min() > 0.5
 
 
-@pytest.mark.fmu
 @pytest.mark.slow
 def test_report_compares_delta_v_with_truth_feedback(vision, tmp_path):
     structure, r, grab = vision
