@@ -203,21 +203,3 @@ def tumble(rate: float, axis_T: np.ndarray, principal: np.ndarray) -> tuple[list
         raise ParameterError("target tumble: " + "; ".join(problems))
     return (rate * a / np.linalg.norm(a)).tolist(), np.diag(Im).ravel().tolist()
 
-
-def omega_dot(omega_T: np.ndarray, I_T: np.ndarray) -> np.ndarray:
-    """Torque-free Euler's equations ``I^-1 (-omega x I omega)`` [rad/s^2].
-
-    Parameters
-    ----------
-    omega_T : (3,) ndarray
-        Body rate in {T} [rad/s].
-    I_T : (3, 3) ndarray
-        Inertia in {T} [kg m^2].
-
-    Returns
-    -------
-    (3,) ndarray
-        ``d omega_IT_T / dt`` in {T}.
-    """
-    w = np.asarray(omega_T, dtype=float)
-    return np.linalg.solve(I_T, -np.cross(w, I_T @ w))

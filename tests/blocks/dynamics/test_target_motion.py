@@ -7,7 +7,8 @@ import pytest
 
 from rpo.blocks import frames
 from rpo.blocks.dynamics import DynamicsBlock
-from rpo.blocks.dynamics.target_motion import Nutation, omega_dot, tumble
+from rpo.blocks.dynamics.attitude import euler_rates, inertia_tuples
+from rpo.blocks.dynamics.target_motion import Nutation, tumble
 from rpo.blocks.errors import ParameterError
 
 DEG = math.pi / 180.0
@@ -65,12 +66,12 @@ def test_prolate_body_cones_the_other_way():
     np.testing.assert_allclose(w_T, [prolate.omega_T(tk) for tk in t], rtol=0, atol=1e-12)
 
 
-def test_omega_dot_is_eulers_equations():
-    I = np.array(NUT.inertia()).reshape(3, 3)
+def test_closed_form_body_cone_solves_eulers_equations():
+    I, I_inv = inertia_tuples(NUT.inertia())
     w = NUT.omega_T(37.0)
     h = 1e-3  # central difference of the closed form: error ~ lambda^3 h^2 |w_t|
     fd = (NUT.omega_T(37.0 + h) - NUT.omega_T(37.0 - h)) / (2 * h)
-    np.testing.assert_allclose(omega_dot(w, I), fd, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(euler_rates(tuple(w), I, I_inv, (0.0,) * 3, (0.0,) * 3), fd, rtol=0, atol=1e-15)
     assert np.linalg.norm(fd) > 1e-6
 
 
