@@ -111,6 +111,8 @@ def prepare_replay(structure: SystemStructure, stop_time: float | None) -> float
         params = {k: v for k, v in rep.params.items() if k in ("folder", "calibration", "at_end", "time_offset")}
         if not params.get("folder"):
             continue
+        # absolute: the FMU resolves a relative folder against the process's current directory
+        params["folder"] = rep.params["folder"] = str(Path(params["folder"]).resolve())
         calibration = params.get("calibration") or str(find_calibration(Path(params["folder"])))
         for conn in structure.connections:
             if conn.src == rep.name and conn.src_var == "img_left":
