@@ -204,6 +204,12 @@ def refine_disparity(left: np.ndarray, right: np.ndarray, disp: np.ndarray, wind
         v, u = (np.asarray(a, dtype=np.intp) for a in pixels)
         inside = disp[v, u] > 0
         v, u = v[inside], u[inside]
+    min_gain = 0.0
+    if gate is not None and u.size:
+        # only pixel-locked regions are refined: select them before the costly window sums
+        lock_window, lock_fraction, min_gain = gate
+        locked = locked_share(disp, int(lock_window))[v, u] >= lock_fraction
+        v, u = v[locked], u[locked]
     if u.size == 0:
         return out
     L, R = _smooth(left, sigma), _smooth(right, sigma)
@@ -232,11 +238,6 @@ def refine_disparity(left: np.ndarray, right: np.ndarray, disp: np.ndarray, wind
         at0 = k0[sel] == level  # the cost at BM's own value, same formula
         f0 = d0[sel[at0]] - level
         cost0[sel[at0]] = a[at0] + 2.0 * f0 * b[at0] + f0 * f0 * c[at0]
-    if gate is None:
-        keep = best_cost < cost0
-    else:
-        lock_window, lock_fraction, min_gain = gate
-        keep = (best_cost <= (1.0 - min_gain) * cost0) & (best_cost < cost0)
-        keep &= locked_share(disp, int(lock_window))[v, u] >= lock_fraction
+    keep = (best_cost < cost0) & (best_cost <= (1.0 - min_gain) * cost0)
     out[v[keep], u[keep]] = best_d[keep]
     return out
