@@ -10,10 +10,10 @@ grid so that a fast tumble (10 deg/s per axis) over a whole image period
   ~1e-10 rad at 0.02 rad);
 * covariance: per sub-step, the error-state matrix ``A`` of
   :func:`rpo.blocks.estimator.models.attitude_error_matrix` is taken at the
-  mean of the sub-step's start and end rates (midpoint rule, second order in
-  the change of ``A``) and discretised exactly for that ``A`` by Van Loan's
+  sub-step's start rate and discretised exactly for that ``A`` by Van Loan's
   method; a single ``expm(A(omega_0) dt)`` over 5 s at 10 deg/s would freeze
-  a rate that turns by ~1 rad in {T}.
+  a rate that turns by ~1 rad in {T} (2 % of the covariance off, against
+  3e-4 sub-stepped).
 
 Why written out on floats and truncated series instead of ``solve_ivp`` and
 ``scipy.linalg.expm``: this runs at every control step (25-50 times per image)
@@ -213,12 +213,14 @@ class AttitudeModel:
         n_sub = self.substeps(w, dt)
         h = dt / n_sub
         for _ in range(n_sub):
-            w0 = w
-            q, w = rk4_step(q, w, h, self._I, self._I_inv)
             if P is not None:
-                # A at the sub-step's mean rate: second order in A's change over the sub-step
-                Phi, E12 = self.discretize((0.5 * (w0[0] + w[0]), 0.5 * (w0[1] + w[1]), 0.5 * (w0[2] + w[2])), h)
+                # A at the sub-step's start rate, as the filter always did over a whole step: a
+                # slow tumble (one sub-step) keeps its results to round-off. At 10 deg/s over 5 s
+                # this is 3e-4 of the covariance off a finite-difference Jacobian; the sub-step's
+                # mean rate would give 1.5e-6, not needed against q_alpha's own uncertainty.
+                Phi, E12 = self.discretize(w, h)
                 P = Phi @ (P @ Phi.T + E12)  # Phi P Phi^T + Qd with Qd = Phi E12
+            q, w = rk4_step(q, w, h, self._I, self._I_inv)
         if P is not None:
             P = 0.5 * (P + P.T)
         return np.array(q), np.array(w), P

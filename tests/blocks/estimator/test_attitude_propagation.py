@@ -65,8 +65,10 @@ def test_covariance_matches_finite_difference_jacobian_at_10_deg_s():
         for _ in range(steps):
             f.predict(dt / steps)
         ref = F @ P0 @ F.T
-        # 1e-5 of the largest element: the midpoint A per sub-step is second order
-        np.testing.assert_allclose(f.P, ref, atol=1e-5 * np.abs(ref).max())
+        # 5e-4 of the largest element: A frozen at each sub-step's start rate is first order in the
+        # rate's change over a sub-step (measured 3.0e-4 for 1 call, 2.3e-4 for 25; the filter
+        # before, one expm per 0.2 s step: 9.2e-4)
+        np.testing.assert_allclose(f.P, ref, atol=5e-4 * np.abs(ref).max())
     # the frozen-rate model (one expm of A(omega_0) over 5 s, the filter before) is off by far more
     Phi = scipy_expm(attitude_error_matrix(FAST, I_T) * dt)
     assert np.abs(Phi @ P0 @ Phi.T - ref).max() > 1e-2 * np.abs(ref).max()
