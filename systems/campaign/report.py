@@ -24,7 +24,8 @@ import numpy as np
 
 from rpo.errors import RpoError
 from rpo.systems.campaign.errors import CampaignError
-from rpo.systems.campaign.plots import histograms, label, scatter
+from rpo.systems.campaign.envelope import condition_metrics, envelope_lines
+from rpo.systems.campaign.plots import histograms, label, scatter, success_rate
 from rpo.systems.campaign.table import read_table
 
 __all__ = ["wilson_interval", "percentiles", "CampaignTable", "load", "worst_cases", "write_report", "main"]
@@ -243,12 +244,19 @@ def write_report(folder: str | Path, campaign_file: str | Path | None = None, n_
     hist = histograms(t, figures / "histograms.png")
     if hist:
         lines += ["## Histograms", "", f"![metric histograms](figures/{hist.name})", ""]
-    inputs = [c for c in t.dispersed if c not in t.seeds]
-    if t.metrics and inputs:
+    # scenario conditions (prior error angle, range ...) summarise the raw dispersed columns: plot against them
+    conditions = condition_metrics(t)
+    inputs = conditions or [c for c in t.dispersed if c not in t.seeds]
+    if success_rate(t, inputs, figures / "success_rate.png", wilson_interval):
+        lines += envelope_lines(t, wilson_interval) or [
+            "## Success rate against the dispersed inputs", "", "![success rate](figures/success_rate.png)", ""]
+    outcomes = [m for m in t.metrics if m not in conditions]
+    if outcomes and inputs:
         lines += ["## Metrics against the dispersed inputs", "",
-                  "Blue: passed; orange: finished outside a criterion; red cross on the bottom edge: failed "
-                  "or timed out (no metric). Dashed: criteria bounds. Noise seeds are not plotted.", ""]
-    for m in t.metrics:
+                  "Blue: passed; orange: finished outside a criterion; red cross in the grey strip at the "
+                  "bottom: failed or timed out (no metric). Dashed: criteria bounds. Noise seeds are not plotted.",
+                  ""]
+    for m in outcomes:
         png = scatter(t, m, inputs, figures / f"scatter_{m}.png")
         if png:
             lines += [f"![{m} against the inputs](figures/{png.name})", ""]

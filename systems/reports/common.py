@@ -69,6 +69,18 @@ SUMMARY_UNITS = {
     "images_processed": "1",
     "measurements_reliable": "1",
     "measurements_unreliable": "1",
+    "prior_attitude_error": "deg",  # issue 11's envelope (rpo.systems.reports.envelope.ENVELOPE)
+    "prior_position_error": "m",
+    "sun_boresight_angle": "deg",
+    "initial_range": "m",
+    "tumble_rate": "deg/s",
+    "usable_images": "1",
+    "first_usable_time": "s",
+    "converged": "1",
+    "convergence_time": "s",
+    "false_reliable": "1",
+    "attitude_error_final": "deg",
+    "position_error_final": "m",
     "tracking_error_max_abs_T": "m",  # truth loop: true chaser position - guidance reference, per axis
     "tracking_error_rms_T": "m",
     "tracking_error_norm_max": "m",
@@ -80,6 +92,11 @@ SUMMARY_UNITS = {
     "real_time_factor": "1",
     "cpu_time_per_fmu": "s",
 }
+
+#: Summary keys that describe a run's conditions, not its outcome (issue 11's envelope: the
+#: campaign report plots success and error against them, rpo.systems.campaign.envelope).
+CONDITION_KEYS = ("prior_attitude_error", "prior_position_error", "sun_boresight_angle", "initial_range",
+                  "tumble_rate")
 
 
 def write_summary(out_dir: Path, title: str, rows: dict) -> dict:

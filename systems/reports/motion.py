@@ -15,6 +15,7 @@ import numpy as np
 from rpo.blocks.frames import angle_between, canonical
 from rpo.systems.reports.common import figure, reliable_count, save_figure, vector, write_summary
 from rpo.systems.reports.estimate import error_panels
+from rpo.systems.reports.envelope import envelope_rows
 
 CONVERGED_S = 20.0
 
@@ -81,6 +82,7 @@ def motion_report(structure, result, out_dir: Path, images: dict | None = None) 
         "wall_time": ("wall time [s]", result.wall_time),
         "real_time_factor": ("real-time factor", result.real_time_factor),
     })
+    rows.update(envelope_rows(structure, s, e["att_deg"], e["pos_m"]))  # issue 11's envelope metrics
     summary = write_summary(out_dir, f"motion estimation of a tumbling target ({structure.name})", rows)["values"]
     fig = fig8_figure(e, s)
     save_figure(fig, out_dir / "fig8_quaternion.png", dpi=110)
