@@ -143,5 +143,6 @@ def test_replay_runs_in_libcosim(saved, tmp_path):
     write_ssd(structure, tmp_path / "SystemStructure.ssd")
     record = ["replay.t_capture", "estimator.r_CT_C_est[2]", "replay.r_CT_C[2]"]
     theirs = run_libcosim(tmp_path / "SystemStructure.ssd", 20.0, structure.base_step, record)
-    assert theirs["replay.t_capture"][-1] == 20.0  # the pairs went by, one every 5 s
+    # the last step starts at 19.5 s: the pair captured at 15 s (one every 5 s went by)
+    np.testing.assert_array_equal(np.unique(theirs["replay.t_capture"]), [0.0, 5.0, 10.0, 15.0])
     assert abs(theirs["estimator.r_CT_C_est[2]"][-1] - theirs["replay.r_CT_C[2]"][-1]) < 0.2
