@@ -1,0 +1,118 @@
+"""Recording fast paths: reused CSV text, reused slave reads, prepared FMI buffers."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from rpo.systems.errors import FmuStepError
+from rpo.systems.master.observers import CsvWriter, read_results
+from rpo.systems.master.run import _Recording
+from rpo.systems.master.slaves import open_slaves
+from rpo.systems.structure import SystemStructure
+
+
+def test_reused_text_is_exactly_repr_per_value(tmp_path):
+    # the oracle: repr of every value, row by row; the writer reuses the text of a value
+    # equal to the one above it, which must not merge 0.0 with -0.0 nor lose a NaN
+    zero = 0.0
+    same = 1.0 / 3.0
+    rows = [[zero, same, 2.0, float("nan")], [-0.0, same, 2.0, float("nan")], [zero, 1.0 / 3.0, -0.0, 5e-324],
+            [0.0, np.nextafter(1.0 / 3.0, 1.0), 2.0, float("inf")]]
+    csv = CsvWriter(tmp_path / "results.csv")
+    csv.on_start(["a", "b", "c", "d"], 0.0, 0.3)
+    for n, row in enumerate(rows):
+        csv.on_sample(0.1 * n, list(row))
+    csv.on_finish(True)
+    lines = csv.path.read_text().splitlines()[1:]
+    assert lines == [",".join(repr(float(v)) for v in [0.1 * n, *row]) for n, row in enumerate(rows)]
+    back = read_results(csv.path, csv.stamp)
+    assert np.signbit(back["a"][1]) and not np.signbit(back["a"][2]) and np.signbit(back["c"][2])
+
+
+def test_a_row_with_integers_is_written_as_before(tmp_path):
+    csv = CsvWriter(tmp_path / "results.csv")
+    csv.on_start(["n", "flag"], 0.0, 0.1)
+    csv.on_sample(0.0, [3, True])
+    csv.on_sample(0.1, [3.0, False])
+    csv.on_finish(True)
+    assert csv.path.read_text().splitlines()[1:] == ["0.0,3.0,1", "0.1,3.0,0"]
+
+
+class _Counting:
+    """A slave whose outputs are ``[k, 10 k]`` after k changes; counts its reads."""
+
+    def __init__(self, name: str, counts_changes: bool = True) -> None:
+        self.name, self.reads, self.k = name, 0, 0
+        self.variables = {"y": SimpleNamespace(type="Real"), "z": SimpleNamespace(type="Integer")}
+        if counts_changes:
+            self.changes = 0
+
+    def step(self) -> None:
+        self.k += 1
+        if hasattr(self, "changes"):
+            self.changes += 1
+
+    def vr(self, name):
+        return {"y": 0, "z": 1}[name]
+
+    def type_of(self, name):
+        return "Real" if name == "y" else "Integer"
+
+    def get_typed(self, kind, vrs):
+        self.reads += 1
+        return [float(self.k)] if kind == "Real" else [10 * self.k]
+
+
+def test_a_slave_that_has_not_changed_is_not_read_again():
+    slow, fast, plain = _Counting("slow"), _Counting("fast"), _Counting("plain", counts_changes=False)
+    rec = _Recording({"slow": slow, "fast": fast, "plain": plain},
+                     ["slow.y", "slow.z", "fast.y", "plain.y"])
+    assert rec.read() == [0.0, 0.0, 0.0, 0.0]
+    fast.step()
+    plain.step()
+    row = rec.read()
+    assert row == [0.0, 0.0, 1.0, 1.0] and all(type(v) is float for v in row)  # Integer columns as floats too
+    assert (slow.reads, fast.reads, plain.reads) == (2, 2, 2)  # slow: Real and Integer, once each
+    slow.step()
+    assert rec.read() == [1.0, 10.0, 1.0, 1.0]
+    assert (slow.reads, fast.reads, plain.reads) == (4, 2, 3)  # a slave without a change count: every row
+
+
+@pytest.mark.fmu
+def test_prepared_buffers_read_and_write_what_fmpy_does(ramp_fmu):
+    s = SystemStructure("values", base_step=0.1)
+    s.add("ramp", ramp_fmu, 0.1, k=2.0)
+    with open_slaves(s.components) as slaves:
+        slave = slaves["ramp"]
+        slave.setup(0.0)
+        slave.enter_initialization()
+        slave.exit_initialization()
+        reals = [v.valueReference for v in slave.variables.values() if v.type == "Real"]
+        inputs = [v.valueReference for v in slave.variables.values() if v.type == "Real" and v.causality == "input"]
+        slave.set_typed("Real", inputs, [0.25 + i for i in range(len(inputs))])
+        slave.do_step(0.0, 0.1)
+        assert slave.get_typed("Real", reals) == list(slave._fmu.getReal(reals))  # FMPy's own path
+        assert slave.get_typed("Real", inputs) == [0.25 + i for i in range(len(inputs))]
+        other = next(v.valueReference for v in slave.variables.values() if v.type != "Real")
+        with pytest.raises(FmuStepError, match="fmi2GetReal"):
+            slave.get_typed("Real", [other])
+        assert slave.changes == 4  # the parameters set at setup, initialisation, one set, one step
+
+
+def test_a_failed_call_raises_fmpys_exception():
+    from rpo.systems.master.values import ValueAccess
+
+    class _Fmu:
+        component = None
+        _functions = {f"fmi2{op}{k}": (lambda *a: 3) for op in ("Get", "Set")
+                      for k in ("Real", "Integer", "Boolean", "String")} | {"fmi2DoStep": lambda *a: 2}
+
+    access = ValueAccess(_Fmu())
+    with pytest.raises(FMICallException, match="fmi2GetReal failed with status 3"):
+        access.get("Real", [1, 2])
+    with pytest.raises(FMICallException, match="fmi2DoStep failed with status 2"):
+        access.do_step(0.0, 0.1)
