@@ -146,3 +146,21 @@ def test_replay_runs_in_libcosim(saved, tmp_path):
     # the last step starts at 19.5 s: the pair captured at 15 s (one every 5 s went by)
     np.testing.assert_array_equal(np.unique(theirs["replay.t_capture"]), [0.0, 5.0, 10.0, 15.0])
     assert abs(theirs["estimator.r_CT_C_est[2]"][-1] - theirs["replay.r_CT_C[2]"][-1]) < 0.2
+
+
+@pytest.mark.fmu
+def test_rpo_run_save_images_writes_a_replay_folder(shipped, tmp_path):
+    shipped("motion_estimation")  # its FMUs built
+    folder = tmp_path / "images"
+    proc = subprocess.run([sys.executable, "-m", "rpo.systems.cli", "run", "motion_estimation", "--no-progress",
+                           "--stop-time", "6", "--out", str(tmp_path / "out"), "--save-images", str(folder)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    seq = read_sequence(folder)
+    np.testing.assert_array_equal(seq.times, [0.0, 5.0])
+    assert seq.calibration.rectified_rig() == StereoRig() and "r_CT_C" in seq.frames[1].truth
+    proc = subprocess.run([sys.executable, "-m", "rpo.systems.cli", "run", "free_drift", "--no-progress",
+                           "--stop-time", "1", "--out", str(tmp_path / "drift"), "--save-images", str(folder)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "save_images: the system has no CG camera (RpoCamera) component" in proc.stderr, proc.stderr
