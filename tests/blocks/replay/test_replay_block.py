@@ -157,3 +157,10 @@ def test_bad_parameters_and_no_folder():
     assert block.initialize(0.0, {})["frame_count"] == 0
     with pytest.raises(SequenceError, match="folder is ''"):
         block.step(0.0, 0.5, {})
+
+
+def test_docs_hold_the_current_variable_table():
+    from rpo.blocks.replay.block import SPEC
+
+    doc = (Path(__file__).resolve().parents[3] / "docs" / "blocks" / "replay.md").read_text()
+    assert SPEC.markdown_table() in doc, "docs/blocks/replay.md is stale: paste SPEC.markdown_table()"
