@@ -77,6 +77,22 @@ def test_synchronised_hold_sweeps_the_space_cone_in_H(truth):
     assert turned == pytest.approx(120.0 * math.degrees(NUTATION.space_cone_rate), abs=1.0)
 
 
+def test_leaving_synchronisation_is_as_smooth_as_entering(project_fmus):
+    structure = nutating_follow()
+    ctl = structure.component("controller").params
+    for i, v in enumerate([200.0, 300.0, 310.0, 370.0], start=1):  # in, hold 10 s, out again
+        ctl[f"sync_t[{i}]"] = v
+    r = truth_twin(structure, stop_time=400.0)  # the hold at 18 m lasts to 400 s
+    e = truth_loop_series(structure, r.samples)
+    s, t = r.samples["controller.sync_fraction"], e["t"]
+    assert s[t >= 370.0].max() == 0.0  # back in {R}: the target turns under the chaser
+    assert np.abs(e["err_T"][t >= 60.0]).max() <= 0.05  # the quintic keeps the way out smooth too
+    rate = lambda lo, hi: (np.interp(hi, t, e["dv"]) - np.interp(lo, t, e["dv"])) / (hi - lo)  # noqa: E731
+    # held inertially again the chaser stops thrusting against the centripetal demand
+    # (measured 3.6 mm/s2 of thruster sum synchronised, 0.04 mm/s2 after; error 3.3 mm)
+    assert rate(380.0, 400.0) < 0.1 * rate(280.0, 300.0)
+
+
 def test_an_infeasible_hold_is_refused_before_the_run(project_fmus):
     ctl = block_params(ControllerBlock.spec, nutating_follow().component("controller").params)
     ctl["omega_IT_T_design"] = (8.0 * np.asarray(OMEGA0)).tolist()  # 8 deg/s spin: 64x the centripetal demand
