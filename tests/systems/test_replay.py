@@ -64,9 +64,10 @@ def test_a_distorted_rig_rectified_back_is_within_10_percent(recorded, tmp_path)
 
     Radial (k1 -0.10 / -0.08) and tangential distortion, principal points
     2-3 px off centre, focals 0.2-0.4 % apart, the right camera turned
-    0.3 deg. Measured (2026-12-15): position RMS 0.0313 -> 0.0328 m,
-    attitude RMS 0.712 -> 0.742 deg (+5 %, +4 %); bilinear rectification
-    gave +14 % / +11 %.
+    0.3 deg. Measured (2026-12-15, after the acquisition commit d38f846):
+    position RMS 0.0331 -> 0.0357 m (+8 %), attitude RMS 0.735 -> 0.760 deg
+    (+3 %); before it +5 % / +4 %, and bilinear rectification +14 % / +11 %.
+    The margin moves with the estimator: re-measure when it changes.
     """
     folder, cg = recorded
     distort_folder(folder, tmp_path / "distorted")
