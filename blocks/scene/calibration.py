@@ -288,7 +288,8 @@ class Rectifier:
         Bicubic, not bilinear: bilinear resampling smooths the texture the
         SAD matcher needs; on Scenario A's CG pairs through a distorted rig
         (``tests/systems/test_replay.py``) it cost +14 % position and +11 %
-        attitude RMS error against the CG images, bicubic +5 % and +4 %.
+        attitude RMS error against the CG images, bicubic +5 % and +4 %
+        (one estimator version, 2026-12-15).
 
         Parameters
         ----------
