@@ -103,9 +103,10 @@ def levers(pairs, params: dict) -> None:
     icp = importlib.import_module("rpo.blocks.estimator.icp")  # the module: the package exports a function icp
 
     cv_threads, workers = cv2.getNumThreads(), icp.QUERY_WORKERS
+    threads = max(2, cv_threads)
     print("\nsecond-core levers: median tracking cycle [ms] (OpenCV threads, ICP query threads)")
     try:
-        for cv_n, icp_n in ((1, 1), (cv_threads, 1), (1, workers), (cv_threads, workers)):
+        for cv_n, icp_n in ((1, 1), (threads, 1), (1, 2), (threads, 2)):
             cv2.setNumThreads(cv_n)
             icp.QUERY_WORKERS = icp_n
             times, *_ = run(pairs, params)

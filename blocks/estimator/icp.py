@@ -24,7 +24,6 @@ Two solvers:
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,15 +38,16 @@ __all__ = ["IcpConfig", "IcpResult", "icp"]
 
 VARIANTS = ("point_to_point", "point_to_plane")
 
-# The nearest-neighbour queries are most of ICP's time (~1.5 ms CPU each for
-# ~1700 points on 1000, 10-12 per image). scipy splits a query over threads that
-# release the GIL, and during the estimator's image step the master runs nothing
-# else, so the second core of a 2-core machine is free (issue 13.5; measured in
-# bench/bench_estimator_cycle.py). Each query point is independent: the results
-# do not depend on the thread count. More than 2 threads cost more to start than
-# ~2000 queries gain. (scipy's other tree options were measured too: no gain.)
-_CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-QUERY_WORKERS = max(1, min(2, _CORES))
+# The nearest-neighbour queries are most of ICP's time (~1 ms CPU each for
+# ~1700 points on 1000, ~10 per image). scipy can split a query over threads
+# that release the GIL (the results do not depend on the count), and in the
+# main job the master runs nothing else during the estimator's image step. But
+# on the shared 2-core machine (load 11-14) two threads were slower: a
+# registration took 15.4 ms (min of 60) / 32 ms (median) against 11.5 / 20 ms
+# with one, as a query waits for its descheduled half; a campaign that fills
+# every core is the same case. So one thread by default; QUERY_WORKERS = 2 is
+# the lever bench/bench_estimator_cycle.py measures (issue 13.5).
+QUERY_WORKERS = 1
 
 
 @dataclass(frozen=True)
