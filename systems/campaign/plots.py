@@ -173,6 +173,8 @@ def scatter_figure(t, metric: str, inputs: list[str]):
         _bounds(ax, t.criteria.get(metric), horizontal=True)
         ax.set_yscale("log" if log else "linear")
         ax.set_ylim(*ylim)
+        if _integer_valued(y) and not log:  # counts and 0/1 flags: no 0.5 on the axis
+            ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_xlabel(label(name, t.units), fontsize=8)
         ax.tick_params(labelsize=7)
         # plain numbers: an offset or a "1e-5" multiplier lands under the neighbouring panel
@@ -183,9 +185,10 @@ def scatter_figure(t, metric: str, inputs: list[str]):
     for ax in list(axes.flat)[len(inputs):]:
         ax.set_visible(False)
     handles, names = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="upper right", fontsize=8, ncols=3)
+    # the legend below the panels: above them it runs into the title on a narrow figure
+    fig.legend(handles, names, loc="lower center", fontsize=8, ncols=3, frameon=False)
     fig.suptitle(f"{t.name}: {metric} against each dispersed input", fontsize=10, x=0.02, ha="left")
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    fig.tight_layout(rect=(0, 0.07 / nrows, 1, 0.96))
     return fig
 
 
@@ -201,9 +204,9 @@ def _failed_strip(y: np.ndarray, criterion: dict | None, with_failed: bool) -> t
     log = bool(np.all(values > 0) and values.max() / values.min() > 100.0)
     lo, hi = (np.log10(values.min()), np.log10(values.max())) if log else (values.min(), values.max())
     span = (hi - lo) or max(abs(hi), 1.0)
-    # 14 % of the panel below the data for the strip (when there are failed runs), 5 % above
-    bottom = lo - (0.14 if with_failed else 0.05) * span
-    fail = lo - 0.08 * span
+    # a fifth of the data's span below it for the strip (when there are failed runs), 5 % above
+    bottom = lo - (0.2 if with_failed else 0.05) * span
+    fail = lo - 0.12 * span
     top = hi + 0.05 * span
     if log:
         return 10.0 ** fail, (10.0 ** bottom, 10.0 ** top), True
