@@ -141,7 +141,8 @@ def main(argv: list[str]) -> None:
     adv, step = predict_ms(pairs, base)
     cycle = results["ROI (default)"]
     print("\nagainst the stage budgets (issue 13; ratio <= 1 meets it):")
-    print(f"  predict (filters, one 0.2 s step)   {adv:7.3f} ms / {PREDICT_BUDGET_MS} ms = {adv / PREDICT_BUDGET_MS:5.2f}")
+    print(f"  predict (filters, one 0.2 s step)   {adv:7.3f} ms / {PREDICT_BUDGET_MS} ms = "
+          f"{adv / PREDICT_BUDGET_MS:5.2f}")
     print(f"  tracking cycle (per image, ROI)     {cycle:7.1f} ms / {CYCLE_BUDGET_MS:.0f} ms   = "
           f"{cycle / CYCLE_BUDGET_MS:5.2f}")
     print(f"  (whole estimator step without an image, inputs and outputs included: {step:.3f} ms)")
