@@ -19,6 +19,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from rpo.systems.errors import OutputError
+from rpo.systems.master.csv_helper import HelperWriter, RowText
 from rpo.systems.outputs import LineWriter
 
 
@@ -97,39 +98,48 @@ class CsvWriter(Observer):
     as whole lines. A write that fails (full disk, file-size limit) cuts the
     file back to its whole lines and raises
     :class:`~rpo.systems.errors.OutputError`.
+
+    Rows are formatted and written by a helper process
+    (:mod:`~rpo.systems.master.csv_helper`) so that the master's core only
+    hands raw values over; ``helper=False``, or a helper that cannot start,
+    writes in this process instead (the same text).
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, helper: bool = True) -> None:
         self.path = Path(path)
         self.stamp: tuple | None = None  # (device, inode, size, mtime) of the finished file
+        self._helper_wanted = helper
         self._lines: LineWriter | None = None
-        self._prev: list[Any] = []  # the last row's values and their texts
-        self._texts: list[str] = []
+        self._helper: HelperWriter | None = None
+        self._text = RowText(0)
 
     def on_start(self, columns, t0, t_stop):
         self._lines = LineWriter(self.path)
-        self._prev, self._texts = [None] * (len(columns) + 1), [""] * (len(columns) + 1)
         self._lines.write(",".join(f'"{c}"' for c in ["time", *columns]) + "\n", "the header")
+        self._text = RowText(len(columns) + 1)
+        if self._helper_wanted:
+            try:
+                self._helper = HelperWriter(self._lines, len(columns) + 1)
+                self._lines = None
+            except OSError:  # no helper process here (a restricted host): write in-process
+                self._helper = None
 
     def on_sample(self, t, row):
         values = [float(t), *row]
-        if len(values) == len(self._texts) and set(map(type, values)) == {float}:
-            # repr (the shortest round-trip text) is most of the writer's cost: a value equal
-            # to the one above it in the column reuses its text. Equal nonzero floats have
-            # the same bits, so the same repr; 0.0 and -0.0 compare equal but print apart,
-            # so a zero is reused only when it is the very same object
-            prev = self._prev
-            texts = [text if (v is p or (v == p and v != 0.0)) else repr(v)
-                     for v, p, text in zip(values, prev, self._texts)]
+        if self._helper is not None:
+            self._helper.write(values)
         else:
-            texts = [_literal(v) for v in values]
-        self._prev, self._texts = values, texts
-        self._lines.write(",".join(texts) + "\n", f"the row at t={t:g} s")
+            self._lines.write(self._text.line(values), f"the row at t={t:g} s")
 
     def on_finish(self, ok, message=""):
+        helper, self._helper = self._helper, None
         if self._lines is not None:
             self._lines.close()
             self._lines = None
+        try:
+            if helper is not None:
+                helper.close(ok)
+        finally:
             self.stamp = file_stamp(self.path)
 
 
@@ -225,9 +235,3 @@ class ProgressBar(Observer):
     def on_finish(self, ok, message=""):
         if self._bar is not None:
             self._bar.close()
-
-
-def _literal(v: Any) -> str:
-    if isinstance(v, bool):
-        return "1" if v else "0"
-    return repr(float(v))

@@ -205,9 +205,20 @@ def _loop(system: Any, slaves: dict[str, Any], watchers: list[Observer], options
         message = str(exc)
         raise
     finally:
-        for w in watchers:
-            w.on_finish(ok, message)
+        _finish(watchers, ok, message)
     return cpu
+
+
+def _finish(watchers: list[Observer], ok: bool, message: str) -> None:
+    """``on_finish`` of every observer, even after one raised (the first error is raised at the end)."""
+    error: BaseException | None = None
+    for w in watchers:
+        try:
+            w.on_finish(ok, message)
+        except BaseException as exc:  # noqa: BLE001 - re-raised below, once every observer is finished
+            error = error or exc
+    if error is not None:
+        raise error
 
 
 class _Hooks:

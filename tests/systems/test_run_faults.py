@@ -174,6 +174,11 @@ def test_a_full_disk_mid_run_keeps_whole_lines_and_ends_in_one_line(shipped, tmp
         budget[0] -= n
         return n
 
+    def no_helper(*args):  # os.write is patched in this process only: rows written here
+        raise OSError(errno.EAGAIN, "no helper process in this test")
+
+    # the helper process's own failed write is the file-size-limit test above
+    monkeypatch.setattr("rpo.systems.master.observers.HelperWriter", no_helper)
     monkeypatch.setattr(os, "write", write)
     code = cli.main(["run", str(FREE_DRIFT), "--stop-time", "50", "--out", str(out), "--no-progress"])
     monkeypatch.undo()

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import os
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from rpo.systems.errors import FmuStepError
+from rpo.systems.errors import FmuStepError, OutputError
+from rpo.systems.master.csv_helper import HelperWriter, literal
 from rpo.systems.master.observers import CsvWriter, read_results
+from rpo.systems.outputs import LineWriter
 from rpo.systems.master.run import _Recording
 from rpo.systems.master.slaves import open_slaves
 from rpo.systems.structure import SystemStructure
@@ -116,3 +119,40 @@ def test_a_failed_call_raises_fmpys_exception():
         access.get("Real", [1, 2])
     with pytest.raises(FMICallException, match="fmi2DoStep failed with status 2"):
         access.do_step(0.0, 0.1)
+
+
+def _rows():
+    rng = np.random.default_rng(7)
+    for n in range(200):
+        values = rng.standard_normal(5) * 10.0 ** rng.integers(-300, 300, 5)
+        yield 0.1 * n, [*values.tolist(), -0.0 if n % 3 else 0.0, float(n // 50)]
+    yield 20.0, [1, True, 2.5, 0.0, -0.0, 3, False]  # integers and booleans: as the in-process text
+
+
+@pytest.mark.parametrize("helper", [True, False], ids=["helper process", "in process"])
+def test_the_helper_process_writes_the_same_text(tmp_path, helper):
+    columns = [f"c{i}" for i in range(7)]
+    csv = CsvWriter(tmp_path / "results.csv", helper=helper)
+    csv.on_start(columns, 0.0, 20.0)
+    assert (csv._helper is not None) == helper
+    for t, row in _rows():
+        csv.on_sample(t, row)
+    csv.on_finish(True)
+    expected = ['"time",' + ",".join(f'"{c}"' for c in columns)]
+    expected += [",".join(literal(v) for v in [t, *row]) for t, row in _rows()]
+    assert csv.path.read_text().splitlines() == expected
+    assert csv.stamp is not None and read_results(csv.path, csv.stamp).shape == (201,)
+
+
+def test_a_failed_write_in_the_helper_is_the_masters_one_line_error(tmp_path):
+    lines = LineWriter(tmp_path / "results.csv")
+    lines.write('"time","a"\n', "the header")
+    full = os.open("/dev/full", os.O_WRONLY)  # every write there: ENOSPC
+    os.dup2(full, lines._fd)  # the helper inherits the file as /dev/full
+    os.close(full)
+    helper = HelperWriter(lines, 2)
+    with pytest.raises(OutputError, match=r"results\.csv: writing the row at t=0 s failed: .*\(ENOSPC\); "
+                                          r"the file keeps its 1 whole lines"):
+        for n in range(100_000):  # the helper stops at the first row; the pipe then breaks
+            helper.write([0.1 * n, 1.0])
+        helper.close(True)
