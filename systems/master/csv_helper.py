@@ -130,7 +130,8 @@ class HelperWriter:
         if self._error is None:
             self._proc.wait()
             text = self._proc.stderr.read().decode("utf-8", "replace").strip().splitlines()
-            self._error = text[-1] if text else f"{self.path}: the CSV writer process stopped (exit {self._proc.returncode})"
+            code = self._proc.returncode
+            self._error = text[-1] if text else f"{self.path}: the CSV writer process stopped (exit {code})"
         return self._error
 
 
