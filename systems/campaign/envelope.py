@@ -15,7 +15,7 @@ import numpy as np
 from rpo.errors import RpoError
 from rpo.systems.campaign.plots import rate_bins
 
-__all__ = ["summary_keys", "condition_metrics", "pooled_rate", "envelope_lines"]
+__all__ = ["summary_keys", "condition_metrics", "pooled_rate", "bin_label", "envelope_lines"]
 
 
 def summary_keys(t) -> dict[str, str]:
@@ -69,6 +69,11 @@ def pooled_rate(t, events: str, trials: str) -> tuple[int, int]:
     return int(e[keep].sum()), int(n[keep].sum())
 
 
+def bin_label(lo: float, hi: float) -> str:
+    """``"6-11.7"``: a bin's edges to 3 digits (a round-off 4e-15 reads 0)."""
+    return "-".join("0" if abs(x) < 1e-9 else f"{x:.3g}" for x in (lo, hi))
+
+
 def envelope_lines(t, wilson) -> list[str]:
     """Markdown of the envelope section ([] for a campaign without conditions).
 
@@ -95,6 +100,6 @@ def envelope_lines(t, wilson) -> list[str]:
     for name in conditions:
         bins = rate_bins(t.columns[name].astype(float), ok)
         unit = t.units.get(name, "")
-        cells = ", ".join(f"{lo:.3g}-{hi:.3g}: {k}/{n}" for lo, hi, k, n in bins)
+        cells = ", ".join(f"{bin_label(lo, hi)}: {k}/{n}" for lo, hi, k, n in bins)
         lines.append(f"- `{name}`{f' [{unit}]' if unit else ''}: {cells}")
     return lines + ["", "![success rate against each dimension](figures/success_rate.png)", ""]

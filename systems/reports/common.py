@@ -81,6 +81,7 @@ SUMMARY_UNITS = {
     "false_reliable": "1",
     "attitude_error_final": "deg",
     "position_error_final": "m",
+    "estimator_time_per_image": "s",
     "tracking_error_max_abs_T": "m",  # truth loop: true chaser position - guidance reference, per axis
     "tracking_error_rms_T": "m",
     "tracking_error_norm_max": "m",

@@ -41,7 +41,7 @@ CONDITIONS = {k: SUMMARY_UNITS[k] for k in CONDITION_KEYS}
 #: Every summary key written here, with its unit.
 ENVELOPE = {k: SUMMARY_UNITS[k] for k in (*CONDITION_KEYS, "usable_images", "first_usable_time", "converged",
                                           "convergence_time", "false_reliable", "attitude_error_final",
-                                          "position_error_final")}
+                                          "position_error_final", "estimator_time_per_image")}
 
 _LABELS = {
     "prior_attitude_error": "prior attitude error at t0 [deg]",
@@ -56,6 +56,7 @@ _LABELS = {
     "false_reliable": "reliable measurements with attitude error > 5 deg",
     "attitude_error_final": "attitude error at the end [deg]",
     "position_error_final": "position error at the end [m]",
+    "estimator_time_per_image": "estimator step wall time per image, acquisition included [s]",
 }
 
 
@@ -180,7 +181,8 @@ def outcome(s: np.ndarray, att_deg: np.ndarray, pos_m: np.ndarray, min_points: i
     return out
 
 
-def envelope_rows(structure, s: np.ndarray, att_deg: np.ndarray, pos_m: np.ndarray) -> dict:
+def envelope_rows(structure, s: np.ndarray, att_deg: np.ndarray, pos_m: np.ndarray,
+                  step_time: dict[str, float] | None = None) -> dict:
     """Summary rows (key -> ``(label, value)``) of the envelope metrics.
 
     Parameters
@@ -191,7 +193,14 @@ def envelope_rows(structure, s: np.ndarray, att_deg: np.ndarray, pos_m: np.ndarr
         Recorded results.
     att_deg, pos_m : (N,) ndarray
         Attitude [deg] and position [m] estimation errors per sample.
+    step_time : dict, optional
+        Wall time [s] each component spent in its steps (the master's
+        ``cpu_time``); the estimator's over the images processed is the
+        cycle time (its predict-only steps add ~45 us each).
     """
     r0, q0, min_points = estimator_prior(structure)
     values = {**conditions(s, r0, q0), **outcome(s, att_deg, pos_m, min_points)}
+    n_img = int(s["estimator.images_processed"][-1])
+    spent = (step_time or {}).get("estimator")
+    values["estimator_time_per_image"] = spent / n_img if spent is not None and n_img else math.nan
     return {k: (_LABELS[k], values[k]) for k in ENVELOPE}

@@ -82,7 +82,7 @@ def motion_report(structure, result, out_dir: Path, images: dict | None = None) 
         "wall_time": ("wall time [s]", result.wall_time),
         "real_time_factor": ("real-time factor", result.real_time_factor),
     })
-    rows.update(envelope_rows(structure, s, e["att_deg"], e["pos_m"]))  # issue 11's envelope metrics
+    rows.update(envelope_rows(structure, s, e["att_deg"], e["pos_m"], getattr(result, "cpu_time", None)))  # issue 11
     summary = write_summary(out_dir, f"motion estimation of a tumbling target ({structure.name})", rows)["values"]
     fig = fig8_figure(e, s)
     save_figure(fig, out_dir / "fig8_quaternion.png", dpi=110)

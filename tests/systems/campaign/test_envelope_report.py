@@ -42,13 +42,15 @@ def table():
     att = np.where(converged > 0, rng.uniform(0.3, 1.5, n), rng.uniform(20.0, 180.0, n))
     status = np.array(["ok"] * n, dtype=object)
     status[[5, 20, 33]] = "failed"
-    cols = {"index": np.arange(n), "range": rng_m, "dynamics.x": rng.uniform(-1.0, 1.0, n), "converged": converged, "att_err": att,
+    cols = {"index": np.arange(n), "range": rng_m, "dynamics.x": rng.uniform(-1.0, 1.0, n), "converged": converged,
+            "att_err": att,
             "reliable_images": np.full(n, 20.0), "false_reliable": (np.arange(n) % 10 == 0).astype(float),
             "status": status, "passed": (converged > 0) & (status == "ok")}
     for name in ("converged", "att_err", "false_reliable", "reliable_images"):
         cols[name][status != "ok"] = np.nan
     cols["range"][status != "ok"] = np.nan  # failed runs have no metric (conditions are metrics too)
-    return CampaignTable(name="synthetic", system="motion_estimation", columns=cols, dispersed=["dynamics.x", "camera.seed"],
+    return CampaignTable(name="synthetic", system="motion_estimation", columns=cols,
+                         dispersed=["dynamics.x", "camera.seed"],
                          metrics=["range", "converged", "att_err", "reliable_images", "false_reliable"],
                          criteria={"converged": {"min": 1.0}}, seeds=["camera.seed"],
                          units={"range": "m", "att_err": "deg"}, file=FILE, runs=n)
