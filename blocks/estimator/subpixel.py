@@ -36,14 +36,14 @@ makes a match worse by its own measure and never moves more than ``max_dev``.
 Where it applies (real images): on a real textured pair with ground truth
 (Middlebury motorcycle, ``skimage.data.stereo_motorcycle``) the continuous
 SSD minimum is a noisier estimator than BM's parabola on its x-Sobel SAD: applied
-everywhere it raised the median error 0.135 -> 0.206 px and the > 1 px rate
-5.1 -> 8.7 % (window 9). BM is only biased where it *locks*: a region whose
+everywhere it raised the median error 0.132 -> 0.193 px and the > 1 px rate
+5.4 -> 8.6 % (window 9). BM is only biased where it *locks*: a region whose
 disparities sit on whole pixels far more often than chance. So a pixel is
-refined only where (a) within ``lock_window`` of it at least ``lock_fraction``
+refined only where within ``lock_window`` of it at least ``lock_fraction``
 of BM's disparities lie within 1/16 px of a whole pixel (chance: 3/16, BM
-quantises to 1/16 px) and (b) the refined SSD is at most ``1 - min_gain`` of
-the SSD at d_BM (a V-shaped cost, not noise). Measured numbers in
-``docs/blocks/vision.md`` (sub-pixel on real pairs).
+quantises to 1/16 px); optionally also only where the refined SSD is at most
+``1 - min_gain`` of the SSD at d_BM (0 by default: any drop). Measured numbers
+in ``docs/blocks/vision.md`` (sub-pixel on a real stereo pair).
 """
 
 from __future__ import annotations
@@ -55,8 +55,10 @@ __all__ = ["LOCK_FRACTION", "LOCK_WINDOW", "MIN_GAIN", "locked_share", "refine_d
 
 #: Refinement gate (module docstring), chosen on the Middlebury motorcycle pair
 #: and the rendered paddle (docs/blocks/vision.md): neighbourhood side [px], least
-#: share of whole-pixel BM disparities (chance 3/16), least relative SSD drop.
-LOCK_WINDOW, LOCK_FRACTION, MIN_GAIN = 33, 0.4, 0.5
+#: share of whole-pixel BM disparities (chance 3/16), least relative SSD drop (a
+#: drop of >= 0.5 was no better on either pair and moved the libcosim-vs-FMPy closed loop
+#: outside its 0.25 m agreement: tests/systems/test_proximity.py).
+LOCK_WINDOW, LOCK_FRACTION, MIN_GAIN = 97, 0.3, 0.0
 _LOCK_TOL = 1.0 / 16.0 + 1e-3  # BM's 1/16 px steps: k and k +- 1/16 count as whole
 
 
