@@ -58,7 +58,7 @@ __all__ = ["LOCK_FRACTION", "LOCK_WINDOW", "MIN_GAIN", "locked_share", "refine_d
 #: share of whole-pixel BM disparities (chance 3/16), least relative SSD drop (a
 #: drop of >= 0.5 was no better on either pair and moved the libcosim-vs-FMPy closed loop
 #: outside its 0.25 m agreement: tests/systems/test_proximity.py).
-LOCK_WINDOW, LOCK_FRACTION, MIN_GAIN = 97, 0.3, 0.0
+LOCK_WINDOW, LOCK_FRACTION, MIN_GAIN = 129, 0.3, 0.0
 _LOCK_TOL = 1.0 / 16.0 + 1e-3  # BM's 1/16 px steps: k and k +- 1/16 count as whole
 
 

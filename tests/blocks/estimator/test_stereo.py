@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
@@ -10,6 +12,7 @@ from scipy.spatial.transform import Rotation
 from rpo.blocks.errors import ParameterError, PortError
 from rpo.blocks.estimator.front_surface import FrontSurfaceModel
 from rpo.blocks.estimator.stereo import StereoConfig, reproject, stereo_points
+from rpo.blocks.estimator.subpixel import LOCK_WINDOW
 from rpo.blocks.scene.rig import StereoRig
 
 RIG = StereoRig()
@@ -101,8 +104,16 @@ def test_roi_matches_full_frame_inside(tilted_plane):
     inside = np.zeros(depth.shape, bool)
     inside[150:330, 200:420] = True
     assert not (part.valid & ~inside).any()
-    same = np.isclose(part.disparity[inside], full.disparity[inside])
+    # the sub-pixel gate looks at BM's disparities within LOCK_WINDOW of a pixel: a crop sees fewer
+    # of them near its border, so the refined values agree away from it, BM's everywhere inside
+    h = LOCK_WINDOW // 2
+    core = np.zeros(depth.shape, bool)
+    core[150 + h:330 - h, 200 + h:420 - h] = True
+    same = np.isclose(part.disparity[core], full.disparity[core])
     assert same.mean() > 0.99
+    bm_only = dataclasses.replace(every, subpixel_refine=False)
+    bm_full, bm_part = stereo_points(left, right, RIG, bm_only), stereo_points(left, right, RIG, bm_only, roi=roi)
+    assert np.isclose(bm_part.disparity[inside], bm_full.disparity[inside]).mean() > 0.99
     assert stereo_points(left, right, RIG, StereoConfig(), roi=(700, 0, 800, 10)).n_points == 0
     # tiny ROIs at the corners (crops smaller than BM's window and search range) still work
     for corner in [(620, 470, 640, 480), (-10, -10, 5, 5), (0, 300, 30, 301), (300, 0, 301, 3)]:

@@ -100,7 +100,7 @@ def test_rendered_paddle_disparity_against_depth_buffer(paddle_frame):
             assert k.sum() > 3000
             errors[refine, m] = np.median(np.abs(res.disparity[k] - truth[k]))
     # measured: paddle 0.31 px (BM, locked to whole pixels) -> 0.043 px (the default gate; ungated
-    # 0.042 px); bus 0.045 -> 0.050 px
+    # 0.042 px); bus 0.045 -> 0.045 px
     assert errors[False, 1] > 0.2, errors  # the reference shows BM's bias, so the bound below means something
     assert errors[True, 1] <= 0.06, errors
     assert errors[True, 0] <= 0.06, errors

@@ -43,7 +43,7 @@ def test_no_worse_than_stereobm_on_middlebury(motorcycle, window):
     med_bm, bad_bm = _errors(bm, truth, k)
     med, bad = _errors(refine_disparity(left, right, bm, window, cfg.subpixel_sigma), truth, k)
     # measured (window 9 / 17): BM 0.132 / 0.164 px, 5.43 / 8.40 % bad; refined 0.132 / 0.164 px,
-    # 5.44 / 8.40 % (ungated: 0.193 / 0.282 px, 8.59 / 13.59 %). Tolerance: 0.005 px, 0.1 point.
+    # 5.43 / 8.40 % (ungated: 0.193 / 0.282 px, 8.59 / 13.59 %). Tolerance: 0.005 px, 0.1 point.
     assert med <= med_bm + 0.005 and bad <= bad_bm + 0.001, (med_bm, med, bad_bm, bad)
     # the ungated minimiser is the one that fails here, so the gate is what the test checks
     med_all, bad_all = _errors(refine_disparity(left, right, bm, window, cfg.subpixel_sigma, gate=None), truth, k)
