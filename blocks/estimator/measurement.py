@@ -230,7 +230,9 @@ class MeasurementPipeline:
         """
         config = self.stereo
         if self.auto_disparities and z_near is not None:
-            config = replace(config, num_disparities=disparities_for(z_near, self.rig))
+            # the target's pixel count falls as 1/z^2: keep as many points beyond 20 m as at 20 m
+            thin = min(1.0, config.thin_fraction * max(1.0, (z_near / 20.0) ** 2))
+            config = replace(config, num_disparities=disparities_for(z_near, self.rig), thin_fraction=thin)
         roi = surface.roi if self.use_roi and surface is not None else None
         return stereo_points(left, right, self.rig, config, roi=roi)
 
