@@ -51,7 +51,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-__all__ = ["LOCK_FRACTION", "LOCK_WINDOW", "MIN_GAIN", "locked_share", "refine_disparity", "window_ssd"]
+__all__ = ["LOCK_FRACTION", "LOCK_WINDOW", "MIN_GAIN", "locked_share", "locked_share_at", "refine_disparity",
+           "window_ssd"]
 
 #: Refinement gate (module docstring), chosen on the Middlebury motorcycle pair
 #: and the rendered paddle (docs/blocks/vision.md): neighbourhood side [px], least
@@ -65,6 +66,25 @@ _LOCK_TOL = 1.0 / 16.0 + 1e-3  # BM's 1/16 px steps: k and k +- 1/16 count as wh
 def _smooth(img: np.ndarray, sigma: float) -> np.ndarray:
     out = img.astype(np.float32)
     return cv2.GaussianBlur(out, (0, 0), sigma) if sigma > 0 else out
+
+
+def _band(left: np.ndarray, right: np.ndarray, sigma: float, dark: int,
+          rows: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Smoothed L, R and the weight W, full size but filled only in ``rows`` (the window sums' reach).
+
+    The band is blurred with a margin wider than the Gaussian's radius (OpenCV
+    takes 4 sigma) or up to the image edge, so its values equal those of the
+    whole blurred image.
+    """
+    n = left.shape[0]
+    a, b = max(rows[0], 0), min(rows[1], n)
+    pad = int(np.ceil(4.0 * sigma)) + 2
+    p0, p1 = max(a - pad, 0), min(b + pad, n)
+    out = [np.zeros(left.shape, np.float32) for _ in range(3)]
+    out[0][a:b] = _smooth(left[p0:p1], sigma)[a - p0:b - p0]
+    out[1][a:b] = _smooth(right[p0:p1], sigma)[a - p0:b - p0]
+    out[2][a:b] = left[a:b] >= dark
+    return out[0], out[1], out[2]
 
 
 def _level_sums(L: np.ndarray, R: np.ndarray, W: np.ndarray, k: int, window: int, vs: np.ndarray,
@@ -160,6 +180,43 @@ def locked_share(disp: np.ndarray, lock_window: int = LOCK_WINDOW) -> np.ndarray
     return cv2.boxFilter(locked, -1, **box) / np.maximum(n, 1.0)
 
 
+def locked_share_at(disp: np.ndarray, v: np.ndarray, u: np.ndarray, lock_window: int = LOCK_WINDOW) -> np.ndarray:
+    """:func:`locked_share` at the pixels ``(v, u)`` only, to the last bit.
+
+    Parameters
+    ----------
+    disp : (H, W) float ndarray
+        BM disparity [px] (multiples of 1/16), 0 where invalid.
+    v, u : (n,) int ndarray
+        Rows and columns of the pixels.
+    lock_window : int
+        Side of the square neighbourhood [px].
+
+    Returns
+    -------
+    (n,) float64 ndarray
+        ``locked_share(disp, lock_window)[v, u]``.
+    """
+    # The counts are integers, so integral images over the pixels' bounding box
+    # (plus half a neighbourhood; outside the image counts as invalid, as
+    # BORDER_CONSTANT does) give the box filters' sums exactly, at a fraction
+    # of the cost of two full-frame 129 x 129 filters.
+    h, (rows, cols) = lock_window // 2, disp.shape
+    r0, r1 = max(int(v.min()) - h, 0), min(int(v.max()) + h + 1, rows)
+    c0, c1 = max(int(u.min()) - h, 0), min(int(u.max()) + h + 1, cols)
+    sub = np.asarray(disp[r0:r1, c0:c1], np.float64)
+    valid = sub > 0
+    locked = valid & (np.abs(sub - np.round(sub)) <= _LOCK_TOL)
+    y0, y1 = np.maximum(v - h, r0) - r0, np.minimum(v + h + 1, r1) - r0
+    x0, x1 = np.maximum(u - h, c0) - c0, np.minimum(u + h + 1, c1) - c0
+
+    def box(mask: np.ndarray) -> np.ndarray:
+        s = cv2.integral(mask.view(np.uint8))  # (rows + 1, cols + 1) int32
+        return (s[y1, x1] - s[y0, x1] - s[y1, x0] + s[y0, x0]).astype(np.float64)
+
+    return box(locked) / np.maximum(box(valid), 1.0)
+
+
 def refine_disparity(left: np.ndarray, right: np.ndarray, disp: np.ndarray, window: int,
                      sigma: float = 1.0, max_dev: float = 1.0, dark: int = 0,
                      pixels: tuple[np.ndarray, np.ndarray] | None = None,
@@ -210,12 +267,11 @@ def refine_disparity(left: np.ndarray, right: np.ndarray, disp: np.ndarray, wind
     if gate is not None and u.size:
         # only pixel-locked regions are refined: select them before the costly window sums
         lock_window, lock_fraction, min_gain = gate
-        locked = locked_share(disp, int(lock_window))[v, u] >= lock_fraction
+        locked = locked_share_at(disp, v, u, int(lock_window)) >= lock_fraction
         v, u = v[locked], u[locked]
     if u.size == 0:
         return out
-    L, R = _smooth(left, sigma), _smooth(right, sigma)
-    Wt = (left >= dark).astype(np.float32)
+    L, R, Wt = _band(left, right, sigma, dark, (int(v.min()) - window // 2, int(v.max()) + window // 2 + 1))
     d0 = disp[v, u].astype(float)
     lo, hi = d0 - max_dev, d0 + max_dev
     k0 = np.floor(d0).astype(int)
