@@ -15,8 +15,14 @@ class. This module does the rest once, for all of them:
   (``initial="calculated"``);
 * every variable gets an explicit variability (FMPy rejects pythonfmu's
   default for Integer/String/Boolean);
-* parameters are ``fixed``: the block is built from them when the FMU leaves
-  initialisation mode, so a bad parameter fails there with a message naming it.
+* parameters are ``fixed``: the block is built from them in initialisation
+  mode, so a bad parameter fails there with a message naming it;
+* in initialisation mode the outputs follow the parameters and inputs (FMI
+  2.0: a master may exchange values there, as libcosim does): an output read
+  then is computed by ``initialize()`` from the values set so far, again
+  whenever they change, and once more on leaving the mode if they changed
+  after the last read. A master that reads nothing before leaving it (the
+  rpo master) gets one ``initialize()``.
 
 Bad input during a step (NaN, an unreadable image...) raises an
 :class:`~rpo.blocks.errors.RpoError` inside the block; it is logged through the
@@ -79,6 +85,9 @@ class BlockFmu(GuardedSlave):
         self._in_names: dict[int, str] = {}  # real inputs and parameters: value reference -> FMI name
         self.block: Block | None = None
         self._init_error: str | None = None
+        self._initializing = False
+        self._params_of_block: dict[str, Any] | None = None  # the parameter values self.block was built from
+        self._initialized_from: dict[str, Any] | None = None  # parameters and inputs of the last initialize()
         for port in spec.params:
             self._register(port, Fmi2Causality.parameter, Fmi2Variability.fixed)
         for port in spec.inputs:
@@ -128,6 +137,8 @@ class BlockFmu(GuardedSlave):
     # -- FMI access, the per-step hot path ------------------------------------
     def get_real(self, vrs: list[int]) -> list[float]:
         """fmi2GetReal: outputs from one flat copy per step, others through their getters."""
+        if self._initializing:
+            self._initialize_block()
         values = self._flat if self._flat is not None else self._flatten()
         try:
             return [values[vr] for vr in vrs]
@@ -218,15 +229,44 @@ class BlockFmu(GuardedSlave):
     def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
         self._t0 = float(start_time)
 
+    def enter_initialization_mode(self) -> None:
+        self._initializing = True
+
     def exit_initialization_mode(self) -> None:
+        self._initializing = False
+        self._initialize_block()
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        if self._initializing:
+            self._initialize_block()
+        return super().get_integer(vrs)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        if self._initializing:
+            self._initialize_block()
+        return super().get_boolean(vrs)
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        if self._initializing:
+            self._initialize_block()
+        return super().get_string(vrs)
+
+    def _initialize_block(self) -> None:
+        """Build and initialise the block from the values set, unless done from the same values."""
+        if self._initialized_from == self._values:
+            return
         spec = self.block_class.spec
+        params = {n: self._values[n] for p in spec.params for n in p.fmi_names}
+        self._init_error, self._initialized_from = None, dict(self._values)
         try:
-            self.block = self.block_class(self._gather(spec.params))
+            if self.block is None or params != self._params_of_block:
+                self.block, self._params_of_block = self.block_class(self._gather(spec.params)), params
             self._scatter(self.block.initialize(self._t0, self._checked_inputs()))
         except RpoError as exc:
             # A Python exception here would surface as a bare "fatal" with no message
             # (pythonfmu drops the log queue), so log it with error status and refuse
             # every step: the master sees the message and stops cleanly.
+            self.block, self._params_of_block = None, None
             self._init_error = f"{self.instance_name}: {exc}"
             self.log(self._init_error, Fmi2Status.error)
 
