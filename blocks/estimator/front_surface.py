@@ -28,9 +28,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import trimesh
 
 from rpo.blocks.frames import dcm
+from rpo.blocks.scene.mesh import TriangleMesh, as_triangle_mesh
+from rpo.blocks.scene.raycast import FirstHit
 from rpo.blocks.scene.sampling import sample_surface
 
 __all__ = ["FrontSurface", "FrontSurfaceModel", "front_surface"]
@@ -62,8 +63,8 @@ class FrontSurface:
         return int(self.points_T.shape[0])
 
 
-def _mesh_of(model: Any) -> trimesh.Trimesh:
-    return model.mesh if hasattr(model, "mesh") else model
+def _mesh_of(model: Any) -> TriangleMesh:
+    return as_triangle_mesh(model.mesh if hasattr(model, "mesh") else model)
 
 
 class FrontSurfaceModel:
@@ -91,11 +92,7 @@ class FrontSurfaceModel:
         self._nX = np.einsum("ij,ij->i", self.normals_T, self.points_T)
         self._plane_origins = np.asarray(self.mesh.triangles[:, 0, :], dtype=float)
         self._plane_normals = np.asarray(self.mesh.face_normals, dtype=float)
-        if trimesh.ray.has_embree:
-            from trimesh.ray.ray_pyembree import RayMeshIntersector
-        else:  # pragma: no cover - embreex is a dependency; the numpy engine is slow but exact
-            from trimesh.ray.ray_triangle import RayMeshIntersector
-        self._rays = RayMeshIntersector(self.mesh)
+        self._rays = FirstHit(self.mesh)  # trimesh's embree query without importing trimesh (issue 13)
         self._eps = 1e-6 * float(self.mesh.scale) + 1e-4  # [m] tolerance of "hit before the sample"
 
     def _camera_centres_T(self, D_TC: np.ndarray, r_CT_C: np.ndarray, rig: Any, both: bool) -> list[np.ndarray]:

@@ -5,7 +5,10 @@
 * :mod:`~rpo.blocks.scene.target` - the target model in {T} with its part
   and per-face surface ids, built from boxes or loaded from a mesh file;
 * :mod:`~rpo.blocks.scene.surfaces` - the surface ids;
-* :mod:`~rpo.blocks.scene.sampling` - area-uniform surface points.
+* :mod:`~rpo.blocks.scene.sampling` - area-uniform surface points;
+* :mod:`~rpo.blocks.scene.mesh`, :mod:`~rpo.blocks.scene.raycast` - the
+  triangle mesh and its first-hit ray query, in numpy and embree (trimesh,
+  1.4 s to import, only to read a mesh file).
 
 Image formation (lighting, materials' reflectance, rasteriser) is not here:
 it is the renderer (``renderer/``), which imports this package, never the reverse.

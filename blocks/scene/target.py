@@ -18,6 +18,10 @@ Default target (:func:`default_target`), the paper's lab model x10, in {T}
 
 Each face carries a surface id (:mod:`rpo.blocks.scene.surfaces`); each named
 part knows its face indices (:attr:`TargetModel.part_faces`).
+
+The boxes are built by :mod:`rpo.blocks.scene.mesh` in numpy, with trimesh's
+arithmetic: trimesh (about 1.4 s to import) is imported only to read a mesh
+file (issue 13, start-up).
 """
 
 from __future__ import annotations
@@ -25,12 +29,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from typing import Any
+
 import numpy as np
-import trimesh
 from scipy.spatial.transform import Rotation
 
 from rpo.blocks.errors import ParameterError, RpoError
 from rpo.blocks.scene import surfaces as surf
+from rpo.blocks.scene.mesh import TriangleMesh, as_triangle_mesh, box_mesh, concatenate, with_cross_normals
 from rpo.blocks.scene.sampling import sample_surface
 
 
@@ -93,8 +99,8 @@ class TargetModel:
 
     Parameters
     ----------
-    mesh : trimesh.Trimesh
-        The surface in {T} [m] (copied).
+    mesh : TriangleMesh or trimesh.Trimesh
+        The surface in {T} [m] (copied into a :class:`TriangleMesh`).
     face_material : (n_faces,) int ndarray, optional
         Surface id per face; default all :data:`rpo.blocks.scene.surfaces.MLI_GOLD`.
     name : str
@@ -103,11 +109,12 @@ class TargetModel:
         Face indices of each named part (built targets).
     """
 
-    def __init__(self, mesh: trimesh.Trimesh, face_material: np.ndarray | None = None, name: str = "target",
+    def __init__(self, mesh: Any, face_material: np.ndarray | None = None, name: str = "target",
                  part_faces: dict[str, np.ndarray] | None = None):
-        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        if not all(hasattr(mesh, a) for a in ("vertices", "faces", "face_normals")) or len(mesh.faces) == 0:
             raise MeshFileError(f"target {name!r}: not a triangle mesh with faces")
-        self.mesh = mesh.copy()
+        # normals from the cross products, as trimesh's copy gave them before (same bits)
+        self.mesh: TriangleMesh = with_cross_normals(as_triangle_mesh(mesh))
         self.name = name
         self.part_faces = dict(part_faces or {})
         n = len(self.mesh.faces)
@@ -153,6 +160,14 @@ class TargetModel:
         return (self.mesh.triangles_center[idx] * w[:, None]).sum(axis=0) / w.sum()
 
 
+def _box_transform(p: PartSpec) -> np.ndarray:
+    """(4, 4) homogeneous transform of a part's box into {T}."""
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec(p.rotvec_T).as_matrix()
+    T[:3, 3] = p.centre_T
+    return T
+
+
 def build_target(parts: tuple[PartSpec, ...] | list[PartSpec], name: str = "spec") -> TargetModel:
     """A target made of boxes (:class:`PartSpec`), in {T}.
 
@@ -178,16 +193,13 @@ def build_target(parts: tuple[PartSpec, ...] | list[PartSpec], name: str = "spec
     for p in parts:
         if min(p.size) <= 0:
             raise ParameterError(f"target part {p.name!r}: sizes must be > 0, got {p.size}")
-        T = np.eye(4)
-        T[:3, :3] = Rotation.from_rotvec(p.rotvec_T).as_matrix()
-        T[:3, 3] = p.centre_T
-        box = trimesh.creation.box(extents=p.size, transform=T)
+        box = box_mesh(p.size, _box_transform(p))
         meshes.append(box)
         materials.append(np.full(len(box.faces), p.material, dtype=np.int32))
         part_faces[p.name] = np.arange(start, start + len(box.faces))
         start += len(box.faces)
     # concatenate keeps each box closed; the boxes may touch (boom into bus), which is harmless
-    mesh = trimesh.util.concatenate(meshes)
+    mesh = concatenate(meshes)
     return TargetModel(mesh, np.concatenate(materials), name=name, part_faces=part_faces)
 
 
@@ -221,6 +233,8 @@ def load_target(path: str | Path, scale: float = 1.0, material: int = surf.MLI_G
     if not path.is_file():
         what = "is a folder, not a mesh file" if path.is_dir() else "not found"
         raise MeshFileError(f"target mesh file {what}: {path}")
+    import trimesh  # noqa: PLC0415 - 1.4 s of import, paid only by who loads a file
+
     try:
         loaded = trimesh.load(path, force="mesh")
     except Exception as exc:  # trimesh raises many types for a bad file

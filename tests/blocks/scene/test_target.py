@@ -19,7 +19,8 @@ def test_default_target_dimensions():
         a, b = dims
         thick = 0.05 if part == "paddle" else 0.1
         assert area == pytest.approx(2 * (a * b + a * thick + b * thick))
-    assert t.mesh.is_volume or all(len(f) == 12 for f in t.part_faces.values())
+    assert all(len(f) == 12 for f in t.part_faces.values())  # closed boxes, one after another
+    assert t.mesh.to_trimesh().is_volume  # every box closed and wound outward
 
 
 def test_sample_points_on_surface_with_normals_and_seeded():
