@@ -72,13 +72,23 @@ def test_libcosim_runs_the_same_ssp_and_agrees(shipped, tmp_path):
     folder = tmp_path / "unzipped"
     zipfile.ZipFile(ssp).extractall(folder)
     record = [f"dynamics.r_TC_H[{i}]" for i in (1, 2, 3)]
-    theirs = run_libcosim(folder / "SystemStructure.ssd", stop, structure.base_step, record)
+    theirs = run_libcosim(folder / "SystemStructure.ssd", stop, structure.base_step,
+                          [*record, "estimator.icp_residual"])
+    # libcosim exchanges values in initialisation mode: the camera's first pair is of the
+    # true initial pose and the estimator measures it there, as under the rpo master
+    assert theirs["estimator.icp_residual"][0] > 0.0  # -1: no image measured yet
+    # libcosim publishes a step's outputs when the step ends (an image reaches the estimator
+    # 5 s after capture; every edge one step late): the rpo master's end-of-step algorithm
+    # does the same and agrees to round-off (measured 1e-14 m; 0.098 m while libcosim's
+    # first pair was rendered from the dynamics' port defaults). 1 um leaves room for
+    # summation order only.
+    same = simulate_system(structure, RunOptions(stop_time=stop, record=["dynamics.r_TC_H"],
+                                                 algorithm="end-of-step")).samples
+    for name in record:
+        np.testing.assert_allclose(theirs[name], same[name][1:], rtol=0.0, atol=1e-6)
+    # Gauss-Seidel (the default) measures each image at its capture time: the paths differ
+    # by 0.18 m over 30 s, within the loop's own error band around the reference
     ours = simulate_system(structure, RunOptions(stop_time=stop, record=["dynamics.r_TC_H"])).samples
-    # libcosim hands a slow FMU's outputs over at the end of its step (each image reaches
-    # the estimator 5 s after capture: control starts at 5 s, not 0 s) and delays every edge
-    # by one step (Jacobi); the estimator fuses each image at its capture time. Measured:
-    # the paths differ by <= 0.14 m over 30 s (0.21 m over 60 s), within the loop's own
-    # error band around the reference. Tolerance 0.25 m.
     for name in record:
         np.testing.assert_allclose(theirs[name], ours[name][1:], atol=0.25)
     assert np.linalg.norm([theirs[n][-1] - theirs[n][0] for n in record]) > 0.1  # it moved
