@@ -4,7 +4,9 @@ Used by the tests that check that the project's FMUs and ``.ssd`` files work
 unchanged in another tool, and by ``docs/other-tools.md``. libcosim's fixed-step
 algorithm is Jacobi-like and publishes a slow slave's outputs at the end of
 its step, so in a loop its trajectories differ from the Gauss-Seidel master by
-up to one step of delay: compare with a tolerance that says so.
+up to one step of delay: compare with a tolerance that says so, or with the
+rpo master's ``end-of-step`` algorithm, which publishes the same way and
+agrees to round-off.
 """
 
 from __future__ import annotations
