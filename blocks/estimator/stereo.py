@@ -238,41 +238,57 @@ def _checked_pair(left: Any, right: Any, rig: Any, config: StereoConfig) -> tupl
     return left, right
 
 
-def _coarse_disparity(left: np.ndarray, right: np.ndarray, config: StereoConfig, roi: Any) -> np.ndarray | None:
-    """Unrefined disparity of the whole pair, or of the ROI only (0 outside it).
+def _lit_region(left: np.ndarray, roi: Any, config: StereoConfig) -> tuple[int, int, int, int] | None:
+    """The ROI (whole image if None) shrunk to its lit pixels' bounding box: ``(u0, v0, u1, v1)``.
 
-    Returns None when the ROI lies outside the image.
+    Matching outside it cannot change the result: the dark-sky gate drops every
+    pixel there (0 before the median filter either way). The box keeps a margin
+    wider than the pre-filters' reach (LoG: 4 sigma + 1, BM's normalised
+    response: 4 px), so the filtered values the lit pixels see are those of the
+    ROI's crop. None when nothing is lit (or the ROI is outside the image).
     """
+    h, w = left.shape
     if roi is None:
-        return disparity_map(left, right, config, refine=False)
-    sl = crop_slices(roi, config, left.shape)
-    if sl is None:
+        u0, v0, u1, v1 = 0, 0, w, h
+    else:
+        u0, v0, u1, v1 = (int(round(float(x))) for x in roi)
+        u0, u1, v0, v1 = max(u0, 0), min(u1, w), max(v0, 0), min(v1, h)
+        if u1 <= u0 or v1 <= v0:
+            return None
+    if config.dark_threshold <= 0:
+        return u0, v0, u1, v1
+    lit = left[v0:v1, u0:u1] >= config.dark_threshold
+    rows, cols = np.flatnonzero(lit.any(axis=1)), np.flatnonzero(lit.any(axis=0))
+    if rows.size == 0:
         return None
-    rows, cols, (v0, v1), (u0, u1) = sl
-    crop = disparity_map(left[rows, cols], right[rows, cols], config, refine=False)
-    disp = np.zeros(left.shape, np.float32)
-    disp[v0:v1, u0:u1] = crop[v0 - rows.start:v1 - rows.start, u0 - cols.start:u1 - cols.start]
-    return disp
+    m = max(int(np.ceil(4.0 * config.log_sigma)) + 2, 6)
+    return (max(u0 + int(cols[0]) - m, u0), max(v0 + int(rows[0]) - m, v0),
+            min(u0 + int(cols[-1]) + 1 + m, u1), min(v0 + int(rows[-1]) + 1 + m, v1))
 
 
-def _depth_gated(disp: np.ndarray, rig: Any, config: StereoConfig) -> tuple[np.ndarray, ...]:
-    """Matched pixels inside the depth gate: ``u, v, p_K, valid``.
+def _coarse_disparity(left: np.ndarray, right: np.ndarray, config: StereoConfig,
+                      region: tuple[int, int, int, int]) -> tuple[np.ndarray, int, int]:
+    """Unrefined disparity of ``region = (u0, v0, u1, v1)``, and the region's corner ``v0, u0``.
 
-    Zeroes ``disp`` (in place) outside the gate, so that the returned map and
-    the valid mask agree.
+    Only the crop BM needs for the region is matched (the whole pair when the
+    region is the whole image).
     """
-    v, u = np.nonzero(disp > 0)
-    d = disp[v, u].astype(float)
-    p_K = reproject(u.astype(float), v.astype(float), d, rig)
-    gate = (p_K[:, 2] >= config.z_min) & (p_K[:, 2] <= config.z_max)
-    u, v, p_K = u[gate], v[gate], p_K[gate]
-    valid = np.zeros(disp.shape, bool)
-    valid[v, u] = True
-    disp[~valid] = 0.0
-    return u, v, p_K, valid
+    rows, cols, (v0, v1), (u0, u1) = crop_slices(region, config, left.shape)
+    crop = disparity_map(left[rows, cols], right[rows, cols], config, refine=False)
+    return crop[v0 - rows.start:v1 - rows.start, u0 - cols.start:u1 - cols.start], v0, u0
 
 
-def _thinned(u: np.ndarray, v: np.ndarray, p_K: np.ndarray, config: StereoConfig) -> tuple[np.ndarray, ...]:
+def _depth_gated(block: np.ndarray, corner: tuple[int, int], rig: Any,
+                 config: StereoConfig) -> tuple[np.ndarray, ...]:
+    """Matched pixels of a disparity block inside the depth gate: ``u, v, d`` (image pixels, float64 px)."""
+    vb, ub = np.nonzero(block > 0)  # raster order, as in the whole image
+    d = block[vb, ub].astype(float)
+    z = rig.fx * rig.baseline / d  # reproject's depth, to the bit
+    gate = (z >= config.z_min) & (z <= config.z_max)
+    return ub[gate] + corner[1], vb[gate] + corner[0], d[gate]
+
+
+def _thinned(u: np.ndarray, v: np.ndarray, d: np.ndarray, config: StereoConfig) -> tuple[np.ndarray, ...]:
     """A seeded random ``thin_fraction`` of the points, capped at ``max_points``, in pixel order."""
     n_valid = int(u.size)
     n_keep = int(np.ceil(n_valid * config.thin_fraction))
@@ -281,17 +297,8 @@ def _thinned(u: np.ndarray, v: np.ndarray, p_K: np.ndarray, config: StereoConfig
     if n_keep < n_valid:
         # sorted: the points keep the raster order of the pixels whatever the draw
         idx = np.sort(np.random.default_rng(config.seed).choice(n_valid, n_keep, replace=False))
-        u, v, p_K = u[idx], v[idx], p_K[idx]
-    return u, v, p_K
-
-
-def _refined(left: np.ndarray, right: np.ndarray, disp: np.ndarray, pixels: tuple[np.ndarray, np.ndarray],
-             rig: Any, config: StereoConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Sub-pixel disparity at the kept ``pixels = (v, u)`` and their points in {K}."""
-    v, u = pixels
-    disp = refine_disparity(left, right, disp, config.window, config.subpixel_sigma,
-                            dark=config.dark_threshold, pixels=(v, u))
-    return disp, reproject(u.astype(float), v.astype(float), disp[v, u].astype(float), rig)
+        u, v, d = u[idx], v[idx], d[idx]
+    return u, v, d
 
 
 def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoConfig = StereoConfig(),
@@ -338,15 +345,23 @@ def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoC
     left, right = _checked_pair(left, right, rig, config)
     check_glare(left, right, config.max_saturated)
     config = relative_config(left, config)  # whole image: a crop's statistics would depend on the ROI
-    # the sub-pixel refinement runs after the thinning, on the kept pixels only
-    disp = _coarse_disparity(left, right, config, roi)
-    if disp is None:
+    region = _lit_region(left, roi, config)
+    if region is None:
         return _empty(left.shape)
-    u, v, p_K, valid = _depth_gated(disp, rig, config)
+    block, v0, u0 = _coarse_disparity(left, right, config, region)
+    u, v, d = _depth_gated(block, (v0, u0), rig, config)
+    disp = np.zeros(left.shape, np.float32)
+    disp[v, u] = d  # float32 -> float64 -> float32: the block's values
+    valid = np.zeros(left.shape, bool)
+    valid[v, u] = True
     n_valid = int(u.size)
-    u, v, p_K = _thinned(u, v, p_K, config)
+    u, v, d = _thinned(u, v, d, config)
+    # the sub-pixel refinement runs after the thinning, on the kept pixels only
     if config.subpixel_refine and u.size:
-        disp, p_K = _refined(left, right, disp, (v, u), rig, config)
+        disp = refine_disparity(left, right, disp, config.window, config.subpixel_sigma,
+                                dark=config.dark_threshold, pixels=(v, u))
+        d = disp[v, u].astype(float)
+    p_K = reproject(u.astype(float), v.astype(float), d, rig)
     points_C = p_K @ np.asarray(rig.D_KC, dtype=float)  # row form of v_C = D_KC.T v_K
     pixels = np.column_stack((u, v)).astype(float)
     return StereoResult(points_C, pixels, disp, valid, n_valid)
