@@ -128,6 +128,12 @@ def coerce(port: Port | Param, value: Any, check_finite: bool = True) -> Any:
         if check_finite and not math.isfinite(value):
             raise PortError(f"{port.name}: not finite: {value}")
         return value
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (port.size,) \
+            and port.kind == "real" and port.size > 1:
+        # fast path: vectors arrive as float arrays of the right size (asarray/reshape below cost ~3 us)
+        if check_finite and not math.isfinite(value.sum()):
+            raise PortError(f"{port.name}: not finite: {value.tolist()}")
+        return value.copy()
     if port.kind == "string":
         if isinstance(value, bytes):
             value = value.decode()

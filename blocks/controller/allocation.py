@@ -24,6 +24,10 @@ from __future__ import annotations
 
 import numpy as np
 
+# np.clip's own ufunc, called directly: the same bits for 1/3 of the call (np.clip
+# goes through two Python wrappers, ~2 us, for a 3-vector on the control step's path)
+_clip = getattr(np, "_core", getattr(np, "core", None)).umath.clip
+
 
 class ThrusterAllocator:
     """Six-thruster allocation with PWM and minimum-impulse quantisation.
@@ -71,8 +75,8 @@ class ThrusterAllocator:
             Realised mean force in {C} [N]: ``F_thr[0::2] - F_thr[1::2]``.
         """
         req = np.empty(6)
-        req[0::2] = np.clip(F_cmd_C, 0.0, self.F_max)
-        req[1::2] = np.clip(-F_cmd_C, 0.0, self.F_max)
+        _clip(F_cmd_C, 0.0, self.F_max, out=req[0::2])
+        _clip(-F_cmd_C, 0.0, self.F_max, out=req[1::2])
         if self.quantised:
             req = self._quantise(req, dt)
         return req, req[0::2] - req[1::2]

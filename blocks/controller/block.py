@@ -25,23 +25,29 @@ inputs of the same names instead of the estimator's ``*_est`` outputs.
 from __future__ import annotations
 
 import math
+from pathlib import Path
+from types import ModuleType
 from typing import Any, Mapping
 
 import numpy as np
 
 from rpo.blocks.controller import sliding_mode as sm
-from rpo.blocks.controller.allocation import ThrusterAllocator
-from rpo.blocks.controller.feasibility import design_check, hold_acceleration, omega_dot
+from rpo.blocks.controller.allocation import ThrusterAllocator, _clip
+from rpo.blocks.controller.feasibility import design_check
 from rpo.blocks.controller.guidance import WaypointTable
-from rpo.blocks.controller.spec import (ATT_LAW_LOS_RATE, POS_LAW_ACC_FF, POS_LAW_PAPER, POS_LAW_SYNC_FF, SPEC,
-                                        SYNC_CLOSEST)
+from rpo.blocks.controller.spec import ATT_LAW_LOS_RATE, SPEC, SYNC_CLOSEST
 from rpo.blocks.controller.synchronise import SyncSchedule, blended_reference, rotate_frozen
 from rpo.blocks.errors import ParameterError
-from rpo.blocks.frames import dcm
+from rpo.blocks.jit import load_kernels
 from rpo.blocks.ports import Block, coerce
 from rpo.blocks.scene.rig import R_LOS_C
 
-_ESTIMATES = ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T")
+_ZERO3 = np.zeros(3)
+
+
+def kernels() -> ModuleType:
+    """The compiled law (:mod:`rpo.blocks.controller.kernels`), loaded once per process."""
+    return load_kernels(Path(__file__).with_name("kernels.py"), "rpo_controller_kernels")
 
 
 class ControllerBlock(Block):
@@ -84,6 +90,18 @@ class ControllerBlock(Block):
         self.sync = SyncSchedule.from_params(sync_t, s_max) if p["sync_on"] or s_max < 1.0 else None
         self._D_TR: np.ndarray | None = None
         self._last = self._zero_diagnostics()
+        self._k = kernels()
+        k = self._k
+        prm = np.zeros(k.N_PRM)
+        for i, name in ((k.K_P, "k_p"), (k.ALPHA_P, "alpha_p"), (k.EPS_P, "eps_p"), (k.M_C, "m_C"),
+                        (k.K_A1, "k_a1"), (k.K_A2, "k_a2"), (k.ALPHA_A, "alpha_a"), (k.EPS_A, "eps_a")):
+            prm[i] = p[name]
+        prm[k.POS_LAW], prm[k.LOS_RATE] = p["pos_law"], float(p["att_law"] == ATT_LAW_LOS_RATE)
+        self._prm = prm
+        self._I_C = np.asarray(p["I_C"], dtype=float).copy()
+        self._f_T = np.asarray(p["los_point_T"], dtype=float).copy()
+        self._L = np.asarray(R_LOS_C, dtype=float).copy()
+        self._T_min = -p["T_max"]
 
     # -- Block contract -----------------------------------------------------
     def initialize(self, t0: float, u: Mapping[str, Any]) -> dict[str, Any]:
@@ -127,35 +145,40 @@ class ControllerBlock(Block):
         dict
             Every output port of the spec.
         """
-        p = self.params
-        q_TC = self._usable_estimate(u)
-        w_T = u["omega_IT_T"] if q_TC is not None else np.zeros(3)
-        w_dot = omega_dot(w_T, self._I_T, self._I_T_inv)
-        r_req, v_req, a_req, out = self._reference(time, hold, w_T, w_dot, q_TC is not None)
+        p, k = self.params, self._k
+        q_TC = np.empty(4)
+        usable = k.usable(bool(u["est_valid"]), u["r_CT_C"], u["v_TC_C"], u["q_TC"], u["omega_IT_T"], q_TC)
+        w_T = u["omega_IT_T"] if usable else _ZERO3
+        w_dot = np.empty(3)
+        k.omega_dot(w_T, self._I_T, self._I_T_inv, w_dot)
+        r_req, v_req, a_req, out = self._reference(time, hold, w_T, w_dot, usable)
         w_C = u["omega_IC_C"]
-        gyro_ok = bool(np.all(np.isfinite(w_C)))
-        if q_TC is None:
+        gyro_ok = math.isfinite(w_C[0]) and math.isfinite(w_C[1]) and math.isfinite(w_C[2])
+        if not usable:
             self.alloc.reset()
             F_cmd = np.zeros(3)
             T_cmd = sm.reaching_law(w_C, p["alpha_a"], p["I_C"], p["eps_a"]) if gyro_ok else np.zeros(3)
             out.update(self._last, safe_mode=True)
         else:
-            D_CT = dcm(q_TC).T
-            F_cmd, diag_p = self._position(u, D_CT, (r_req, v_req, a_req), w_dot)
-            T_cmd, diag_a = self._attitude(u, D_CT, q_TC, w_C)
+            # the law in one compiled call, the same bits as sliding_mode's numpy (kernels.py)
+            y = np.empty(k.N_OUT)
+            k.control_law(np.concatenate((u["r_CT_C"], u["v_TC_C"], u["omega_IT_T"], w_C, q_TC)),
+                          np.array((r_req, v_req, a_req)), self._prm, self._I_C, self._f_T, self._L, w_dot, y)
+            F_cmd, T_cmd = y[k.F:k.F + 3], y[k.T:k.T + 3]
+            S_a = y[k.S_A:k.S_A + 3] if gyro_ok else self._last["S_a"]
             if not gyro_ok:
                 T_cmd = np.zeros(3)
-                diag_a["S_a"] = self._last["S_a"]
-            self._last = {**diag_p, **diag_a}
+            self._last = {"S_p": y[k.S_P:k.S_P + 3], "r_e_C": y[k.R_E:k.R_E + 3], "S_a": S_a,
+                          "theta_LOS": float(y[k.THETA])}
             out.update(self._last, safe_mode=not gyro_ok)
         F_thr, F_C = self.alloc.allocate(F_cmd, hold)
-        out.update(F_C=F_C, F_thr=F_thr, T_C=np.clip(T_cmd, -p["T_max"], p["T_max"]))
+        out.update(F_C=F_C, F_thr=F_thr, T_C=_clip(T_cmd, self._T_min, p["T_max"]))
         return out
 
     def _reference(self, time, hold, w_T, w_dot, usable):
         """Guidance reference in {T} (blended when synchronising) and its outputs."""
         w = self.table.reference(time)
-        a_sync = hold_acceleration(w[0], w_T, w_dot)
+        a_sync = self._k.hold_acceleration(w[0], w_T, w_dot)
         out = {"a_sync_req": a_sync, "sync_feasible": bool(a_sync <= self._a_avail)}
         if self.sync is None:
             r, v, a = w
@@ -189,46 +212,6 @@ class ControllerBlock(Block):
         horizon = float(t[-1] - min(t[0], 0.0))
         limits = (self._a_avail, p["ff_fraction"] * float(np.min(p["T_max"])))
         return design_check(points, w0, self._I_T, horizon, limits, np.asarray(p["I_C"], dtype=float))
-
-    def _position(self, u, D_CT, ref, w_dot):
-        p = self.params
-        r_req, v_req, a_req = ref
-        law = p["pos_law"]
-        r_e, v_e = sm.position_errors(u["r_CT_C"], u["v_TC_C"], D_CT, u["omega_IT_T"], r_req,
-                                      None if law == POS_LAW_PAPER else v_req)
-        S_p = v_e + p["k_p"] * r_e
-        F = sm.reaching_law(S_p, p["alpha_p"], p["m_C"], p["eps_p"])
-        if law == POS_LAW_ACC_FF:
-            F = F + p["m_C"] * sm.reference_acceleration(D_CT, u["omega_IT_T"], r_req, v_req, a_req)
-        elif law == POS_LAW_SYNC_FF:  # + the Euler term of the rotating reference
-            a_ref = sm.reference_acceleration(D_CT, u["omega_IT_T"], r_req, v_req, a_req)
-            F = F + p["m_C"] * (a_ref + D_CT @ sm.cross(w_dot, r_req))
-        return F, {"S_p": S_p, "r_e_C": r_e}
-
-    def _attitude(self, u, D_CT, q_TC, w_C):
-        p = self.params
-        # the boresight keeps on los_point_T (0: the centre of mass; + 0.0 keeps that bit-identical)
-        f_T = p["los_point_T"]
-        r_aim = u["r_CT_C"] + D_CT @ f_T
-        v_aim = u["v_TC_C"] - D_CT @ sm.cross(u["omega_IT_T"], f_T)
-        theta, q_e = sm.los_error(r_aim, R_LOS_C)
-        w_ref = sm.rate_reference(D_CT, u["omega_IT_T"], r_aim, v_aim, R_LOS_C, p["att_law"] == ATT_LAW_LOS_RATE)
-        S_a = sm.attitude_surface(w_C - w_ref, q_e, q_TC, p["k_a1"], p["k_a2"])
-        return sm.reaching_law(S_a, p["alpha_a"], p["I_C"], p["eps_a"]), {"S_a": S_a, "theta_LOS": theta}
-
-    @staticmethod
-    def _usable_estimate(u: Mapping[str, Any]) -> np.ndarray | None:
-        """Normalised ``q_TC`` if the estimate may be used, else ``None``."""
-        if not u["est_valid"]:
-            return None
-        if not all(np.all(np.isfinite(u[name])) for name in _ESTIMATES):
-            return None
-        q = u["q_TC"]
-        nq = math.sqrt(q @ q)
-        r = u["r_CT_C"]
-        if nq < 1e-6 or math.sqrt(r @ r) < 1e-3:
-            return None
-        return q / nq
 
     @staticmethod
     def _zero_diagnostics() -> dict[str, Any]:

@@ -15,7 +15,8 @@ blend has continuous velocity but an acceleration step at both ends.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from bisect import bisect_right
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -56,6 +57,14 @@ class WaypointTable:
 
     t: np.ndarray
     r_T: np.ndarray
+    # per segment, computed once (the reference runs every control step): the times as
+    # floats for bisect, each segment's displacement r[k+1] - r[k] (the same bits)
+    _t: list = field(init=False, repr=False, compare=False)
+    _delta: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_t", [float(x) for x in self.t])
+        object.__setattr__(self, "_delta", np.diff(self.r_T, axis=0) if len(self.t) > 1 else np.zeros((0, 3)))
 
     @classmethod
     def from_params(cls, wp_n: int, wp_t: np.ndarray, wp_r_T: np.ndarray) -> "WaypointTable":
@@ -86,14 +95,13 @@ class WaypointTable:
             Position [m] and its first and second time derivatives taken in
             {T} [m/s, m/s^2], all in {T}.
         """
-        t, r = self.t, self.r_T
-        zero = np.zeros(3)
+        t, r = self._t, self.r_T
         if time <= t[0] or len(t) == 1:
-            return r[0].copy(), zero, zero.copy()
+            return r[0].copy(), np.zeros(3), np.zeros(3)
         if time >= t[-1]:
-            return r[-1].copy(), zero, zero.copy()
-        k = int(np.searchsorted(t, time, side="right")) - 1
+            return r[-1].copy(), np.zeros(3), np.zeros(3)
+        k = bisect_right(t, time) - 1
         duration = t[k + 1] - t[k]
-        delta = r[k + 1] - r[k]
+        delta = self._delta[k]
         s, ds, dds = smoothstep5((time - t[k]) / duration)
         return r[k] + s * delta, (ds / duration) * delta, (dds / duration**2) * delta

@@ -35,7 +35,7 @@ def _names(reqs: list[str]) -> set[str]:
 
 @pytest.mark.parametrize("script, expected", [
     ("rpo_dynamics_fmu.py", {"numpy", "scipy", "pythonfmu"}),
-    ("rpo_controller_fmu.py", {"numpy", "scipy", "pythonfmu"}),
+    ("rpo_controller_fmu.py", {"numpy", "pythonfmu", "numba"}),  # the compiled law, no scipy (issue 13)
     ("rpo_camera_fmu.py", {"numpy", "scipy", "pythonfmu", "numba", "embreex", "trimesh", "opencv-python-headless"}),
     ("rpo_estimator_fmu.py", {"numpy", "scipy", "pythonfmu", "filterpy", "trimesh", "embreex",
                               "opencv-python-headless"}),
@@ -72,7 +72,7 @@ def test_built_fmu_ships_its_requirements(fmu_dir):
     fmu = build_fmu(FMU_DIR / "rpo_controller_fmu.py", fmu_dir)
     text = zipfile.ZipFile(fmu).read("resources/requirements.txt").decode()
     assert text.split() == requirements(FMU_DIR / "rpo_controller_fmu.py")
-    assert not _names(text.split()) & HEAVY
+    assert _names(text.split()) & HEAVY == {"numba"}  # the compiled law only (issue 13), no vision stack
 
 
 # -- each FMU in a fresh venv holding only its requirements ------------------------
