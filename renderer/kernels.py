@@ -1,4 +1,4 @@
-"""numba kernels of the renderer: rasteriser, shadow lookup, shading, noise.
+"""numba kernels of the renderer: rasteriser, G-buffer and shadow lookup, shading, noise.
 
 Self-contained on purpose (imports only ``math``, ``numpy`` and ``numba``):
 :mod:`rpo.renderer._jit` copies this file to a stable path in the user cache and
@@ -12,7 +12,7 @@ system OpenGL; see ``docs/renderer.md`` for the comparison with embree rays.
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, parallel_chunksize, prange
 
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
@@ -152,68 +152,99 @@ def gap_coverage(g, a, b, w):
             + _gap_int2(g + h - s, w)) / (A * B)
 
 
+def _chunked(kernel, rows):
+    """``kernel`` with its parallel loop handed out in chunks of ``rows`` iterations."""
+    def call(*args):
+        with parallel_chunksize(rows):  # set here, not in the kernel: that would defeat numba's cache
+            return kernel(*args)
+    call.__doc__, call.__name__ = kernel.__doc__, kernel.__name__.lstrip("_")
+    return call
+
+
+#: Rows per chunk of a parallel row loop, each to whichever thread is free: by default each thread
+#: gets one share, and the one holding the target shades while the other waits (or is descheduled).
+_CHUNK = 8
+
+
+@njit(cache=True, inline="always")
+def _span(lo, hi, a, b, sgn, tol):
+    # Narrow [lo, hi] to the columns px where sgn * (a - b px) >= 0, widened by 2 px so
+    # that every column the exact per-pixel test accepts stays in (tol bounds its round-off).
+    if abs(b) <= tol:
+        return lo, hi
+    x = a / b
+    if sgn * b > 0.0:  # px <= x
+        return (lo, hi) if x >= hi else (lo, lo - 1) if x < lo - 3 else (lo, min(hi, int(math.floor(x)) + 2))
+    return (lo, hi) if x <= lo else (hi + 1, hi) if x > hi + 3 else (max(lo, int(math.ceil(x)) - 2), hi)
+
+
+@njit(cache=True)
+def _raster_face(f, sx, sy, q, faces, qbuf, fbuf, r0, r1, shadow):
+    """Draw face ``f`` into rows ``r0..r1-1`` (the per-pixel test and ``q`` of a plain bbox scan)."""
+    W = qbuf.shape[1]
+    i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
+    x0, y0, x1, y1, x2, y2 = sx[i0], sy[i0], sx[i1], sy[i1], sx[i2], sy[i2]
+    ymin, ymax = max(r0, int(math.ceil(min(y0, y1, y2)))), min(r1 - 1, int(math.floor(max(y0, y1, y2))))
+    xmin, xmax = max(0, int(math.ceil(min(x0, x1, x2)))), min(W - 1, int(math.floor(max(x0, x1, x2))))
+    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+    if ymin > ymax or xmin > xmax or abs(area) < 1e-12:
+        return
+    inv = 1.0 / area
+    sgn = 1.0 if area > 0.0 else -1.0
+    q0, q1, q2 = q[i0], q[i1], q[i2]
+    # round-off of an edge function: a few ulps of the largest product of coordinates
+    big = max(abs(x0), abs(x1), abs(x2), abs(y0), abs(y1), abs(y2), float(W), float(qbuf.shape[0]))
+    tol = 1e-10 * big * big
+    for yy in range(ymin, ymax + 1):
+        py = float(yy)
+        # each edge function is linear in px: a - b px; keep the columns inside all three
+        lo, hi = _span(xmin, xmax, x1 * (y2 - py) - x2 * (y1 - py), y2 - y1, sgn, tol)
+        lo, hi = _span(lo, hi, x2 * (y0 - py) - x0 * (y2 - py), y0 - y2, sgn, tol)
+        lo, hi = _span(lo, hi, x0 * (y1 - py) - x1 * (y0 - py), y1 - y0, sgn, tol)
+        for xx in range(lo, hi + 1):
+            px = float(xx)
+            w0 = ((x1 - px) * (y2 - py) - (x2 - px) * (y1 - py)) * inv
+            w1 = ((x2 - px) * (y0 - py) - (x0 - px) * (y2 - py)) * inv
+            w2 = 1.0 - w0 - w1
+            if w0 >= 0.0 and w1 >= 0.0 and w2 >= 0.0:
+                qq = w0 * q0 + w1 * q1 + w2 * q2
+                if qq > qbuf[yy, xx]:
+                    if shadow:
+                        qbuf[yy, xx] = np.float32(qq)
+                    else:
+                        qbuf[yy, xx] = qq
+                        fbuf[yy, xx] = f
+
+
 @njit(parallel=True, cache=True)
-def rasterise(sx, sy, q, ok, faces, qbuf, fbuf, n_bands):
+def _rasterise(sx, sy, q, ok, faces, qbuf, fbuf, n_bands, clear, rows, shadow):
     """Z-buffer rasteriser: keep the largest interpolated ``q`` per pixel.
 
-    Parameters
-    ----------
-    sx, sy : (V,) float64
-        Vertex positions in pixel units (column, row); pixel ``[r, c]`` is
-        sampled at ``(c, r)`` exactly.
-    q : (V,) float64
-        Attribute interpolated linearly in screen space, larger = nearer
-        (``1/z`` for a perspective camera, height toward the sun for the
-        orthographic shadow map).
-    ok : (F,) bool
-        Faces to draw (perspective: all vertices in front of the near plane).
-    faces : (F, 3) int32
-    qbuf : (H, W) float64, out
-        ``-inf`` where nothing was drawn.
-    fbuf : (H, W) int32, out
-        Face index, ``-1`` where nothing was drawn.
-    n_bands : int
-        Row bands rasterised in parallel (no write races: one band per thread).
+    ``sx``, ``sy`` (V,): vertex positions in pixels (column, row), pixel
+    ``[r, c]`` sampled at ``(c, r)``; ``q`` (V,): linear in screen space,
+    larger = nearer (``1/z``, or height toward the sun for the shadow map);
+    ``ok`` (F,) bool: faces to draw; ``faces`` (F, 3) int32. ``qbuf`` (H, W)
+    float64 (``-inf``) and ``fbuf`` (H, W) int32 face index (``-1``) where
+    nothing is drawn, in/out. ``n_bands`` row bands in parallel (one thread
+    each: no write races) over the rows ``rows`` (2,) that hold every face to
+    draw, after clearing the rows and columns ``clear`` (r0, r1, c0, c1),
+    half-open: where the previous call drew, the rest being clear already.
+    ``shadow``: a shadow map, heights rounded to float32 (plenty there) in the
+    float64 ``qbuf`` and no face indices (``fbuf`` untouched), so that one
+    compiled signature serves both uses.
     """
-    H, W = qbuf.shape
     F = faces.shape[0]
-    for band in prange(n_bands):
-        r0 = band * H // n_bands
-        r1 = (band + 1) * H // n_bands
-        for r in range(r0, r1):
-            for c in range(W):
+    lo, hi = min(clear[0], rows[0]), max(clear[1], rows[1])
+    for band in prange(n_bands):  # one parallel loop: each parfor costs ~1 s of cold compilation
+        r0, r1 = lo + band * (hi - lo) // n_bands, lo + (band + 1) * (hi - lo) // n_bands
+        for r in range(max(r0, clear[0]), min(r1, clear[1])):
+            for c in range(clear[2], clear[3]):
                 qbuf[r, c] = -np.inf
-                fbuf[r, c] = -1
+                if not shadow:
+                    fbuf[r, c] = -1
         for f in range(F):
-            if not ok[f]:
-                continue
-            i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
-            x0, y0, x1, y1, x2, y2 = sx[i0], sy[i0], sx[i1], sy[i1], sx[i2], sy[i2]
-            ymin = max(r0, int(math.ceil(min(y0, y1, y2))))
-            ymax = min(r1 - 1, int(math.floor(max(y0, y1, y2))))
-            if ymin > ymax:
-                continue
-            xmin = max(0, int(math.ceil(min(x0, x1, x2))))
-            xmax = min(W - 1, int(math.floor(max(x0, x1, x2))))
-            if xmin > xmax:
-                continue
-            area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-            if abs(area) < 1e-12:
-                continue
-            inv = 1.0 / area
-            q0, q1, q2 = q[i0], q[i1], q[i2]
-            for yy in range(ymin, ymax + 1):
-                py = float(yy)
-                for xx in range(xmin, xmax + 1):
-                    px = float(xx)
-                    w0 = ((x1 - px) * (y2 - py) - (x2 - px) * (y1 - py)) * inv
-                    w1 = ((x2 - px) * (y0 - py) - (x0 - px) * (y2 - py)) * inv
-                    w2 = 1.0 - w0 - w1
-                    if w0 >= 0.0 and w1 >= 0.0 and w2 >= 0.0:
-                        qq = w0 * q0 + w1 * q1 + w2 * q2
-                        if qq > qbuf[yy, xx]:
-                            qbuf[yy, xx] = qq
-                            fbuf[yy, xx] = f
+            if ok[f]:
+                _raster_face(f, sx, sy, q, faces, qbuf, fbuf, r0, r1, shadow)
 
 
 @njit(cache=True, inline="always")
@@ -226,24 +257,28 @@ def _pixel_point_T(r, c, z, R_Tcam, o_T, fx, fy, cx, cy):
 
 
 @njit(parallel=True, cache=True)
-def shadow_lookup(depth, fbuf, R_Tcam, o_T, intr, smap, L_T, s_par, lit):
-    """Sun visibility per pixel from an orthographic shadow map (2x2 PCF).
+def _gbuffer(qbuf, fsrc, R_Tcam, o_T, intr, smap, L_T, s_par, depth, fbuf, lit):
+    """The view's G-buffer in one pass: depth, face index, sun visibility (2x2 PCF).
 
-    ``depth``/``fbuf`` are the view's G-buffer; ``R_Tcam`` (3, 3) and
-    ``o_T`` (3,) map camera coordinates to {T}; ``intr`` = (fx, fy, cx, cy);
-    ``L_T`` (3, 3) rows = light axes a, b, s (s toward the sun) in {T};
-    ``s_par`` = (radius, texels per metre, bias [m]). Writes ``lit`` in [0, 1].
+    From the rasteriser's ``qbuf`` (1/z) and ``fsrc``; ``R_Tcam`` (3, 3), ``o_T``
+    (3,) map camera coordinates to {T}; ``intr`` = (fx, fy, cx, cy); ``L_T``
+    rows = light axes a, b, s (toward the sun) in {T}; ``s_par`` = (radius,
+    texels per metre, bias [m]). Writes ``depth`` (``inf`` on the background),
+    ``fbuf`` (copy of ``fsrc``) and ``lit`` in [0, 1].
     """
-    H, W = depth.shape
-    N = smap.shape[0]
+    (H, W), N = qbuf.shape, smap.shape[0]
     fx, fy, cx, cy = intr[0], intr[1], intr[2], intr[3]
     rad, tpm, bias = s_par[0], s_par[1], s_par[2]
     for r in prange(H):
         for c in range(W):
-            if fbuf[r, c] < 0:
+            f = fsrc[r, c]
+            fbuf[r, c] = f
+            if f < 0:
+                depth[r, c] = np.inf
                 lit[r, c] = 0.0
                 continue
-            z = depth[r, c]
+            z = 1.0 / qbuf[r, c]
+            depth[r, c] = z
             p0, p1, p2 = _pixel_point_T(r, c, z, R_Tcam, o_T, fx, fy, cx, cy)
             sa = (L_T[0, 0] * p0 + L_T[0, 1] * p1 + L_T[0, 2] * p2 + rad) * tpm - 0.5
             sb = (L_T[1, 0] * p0 + L_T[1, 1] * p1 + L_T[1, 2] * p2 + rad) * tpm - 0.5
@@ -259,7 +294,7 @@ def shadow_lookup(depth, fbuf, R_Tcam, o_T, intr, smap, L_T, s_par, lit):
 
 
 @njit(parallel=True, cache=True, fastmath=True)
-def shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, sun_T, ambient, out):
+def _shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, sun_T, ambient, out):
     """Relative radiance per pixel (MLI look), fixed-to-surface texture in {T}.
 
     Diffuse (albedo mottled by fBm of the {T} point) under sun and a uniform
@@ -332,7 +367,7 @@ def shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, sun_T, a
 
 
 @njit(parallel=True, cache=True, fastmath=True)
-def expose(radiance, gain, sigma, seed, frame, cam, img):
+def _expose(radiance, gain, sigma, seed, frame, cam, img):
     """Sensor: ``DN = gain * radiance + N(0, sigma)``, rounded, clipped to 8 bit.
 
     The read noise is counter-based (splitmix64 hash of seed, frame, camera
@@ -356,3 +391,9 @@ def expose(radiance, gain, sigma, seed, frame, cam, img):
                 x += sigma * 1.7320508075688772 * (acc * (1.0 / 65535.0) - 2.0)
             x = math.floor(x + 0.5)
             img[r, c] = np.uint8(min(max(x, 0.0), 255.0))
+
+
+rasterise = _chunked(_rasterise, 1)  # one band per chunk
+gbuffer = _chunked(_gbuffer, _CHUNK)
+shade = _chunked(_shade, _CHUNK)
+expose = _chunked(_expose, _CHUNK)

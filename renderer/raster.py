@@ -25,6 +25,39 @@ def _bands() -> int:
     return max(4, 4 * (os.cpu_count() or 1))
 
 
+def _rect(sx: np.ndarray, sy: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Pixel rows and columns ``(r0, r1, c0, c1)``, half-open, holding the points ``(sx, sy)``.
+
+    The rasteriser samples pixel ``[r, c]`` at ``(c, r)``: a face reaches only
+    the pixels between its vertices' floor and ceil, clipped to the image.
+    """
+    H, W = shape
+    if sx.size == 0:
+        return np.zeros(4, np.int64)
+    r0, r1 = int(np.clip(np.floor(sy.min()), 0, H)), int(np.clip(np.ceil(sy.max()) + 1, 0, H))
+    c0, c1 = int(np.clip(np.floor(sx.min()), 0, W)), int(np.clip(np.ceil(sx.max()) + 1, 0, W))
+    if r0 >= r1 or c0 >= c1:
+        return np.zeros(4, np.int64)
+    return np.array([r0, r1, c0, c1], np.int64)
+
+
+class _ZBuffer:
+    """A z-buffer that clears only where its previous frame drew."""
+
+    def __init__(self, shape: tuple[int, int], shadow: bool) -> None:
+        self.q = np.full(shape, -np.inf)
+        self.f = np.full((1, 1) if shadow else shape, -1, np.int32)  # a shadow map needs no face indices
+        self.shadow = shadow
+        self._drawn = np.zeros(4, np.int64)  # rows r0:r1, columns c0:c1 drawn last (none yet)
+
+    def draw(self, k, sx: np.ndarray, sy: np.ndarray, q: np.ndarray, ok: np.ndarray, faces: np.ndarray) -> None:
+        """Rasterise the faces ``ok`` (see ``kernels.rasterise``) into a cleared buffer."""
+        used = faces[ok]
+        rect = _rect(sx[used].ravel(), sy[used].ravel(), self.q.shape)
+        k.rasterise(sx, sy, q, ok, faces, self.q, self.f, _bands(), self._drawn, rect[:2].copy(), self.shadow)
+        self._drawn = rect
+
+
 class RasterBackend:
     """Rasterised G-buffers of one target seen by one rig.
 
@@ -38,12 +71,9 @@ class RasterBackend:
     def __init__(self, target: TargetModel, rig: StereoRig, lighting: Lighting):
         self.k = kernels()
         self.target, self.rig, self.lighting = target, rig, lighting
-        H, W = rig.height, rig.width
-        self._q = np.empty((H, W))
-        self._f = np.empty((H, W), np.int32)
+        self._view = _ZBuffer((rig.height, rig.width), shadow=False)
         n = lighting.shadow_map
-        self._smap = np.empty((n, n), np.float32)  # float32: half the memory traffic, 1 mm resolution is plenty
-        self._sfid = np.empty((n, n), np.int32)
+        self._shadow = _ZBuffer((n, n), shadow=True)  # heights rounded to float32: 1 mm resolution is plenty
         self._all = np.ones(len(target.faces), bool)
         self._intr = np.array([rig.fx, rig.fy, rig.cx, rig.cy])
 
@@ -55,7 +85,8 @@ class RasterBackend:
         tpm = n / (2.0 * rad)
         p = self.target.vertices @ self.L_T.T
         sx, sy = (p[:, 0] + rad) * tpm - 0.5, (p[:, 1] + rad) * tpm - 0.5
-        self.k.rasterise(sx, sy, p[:, 2], self._all, self.target.faces, self._smap, self._sfid, _bands())
+        # contiguous, as in view(): the same argument types compile the rasteriser once
+        self._shadow.draw(self.k, sx, sy, np.ascontiguousarray(p[:, 2]), self._all, self.target.faces)
         self._s_par = np.array([rad, tpm, self.lighting.shadow_bias])
 
     def view(self, R_camT: np.ndarray, t_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -76,12 +107,11 @@ class RasterBackend:
         zs = np.where(z > Z_NEAR, z, 1.0)
         sx, sy = rig.fx * p[:, 0] / zs + rig.cx, rig.fy * p[:, 1] / zs + rig.cy
         ok = (z > Z_NEAR)[self.target.faces].all(axis=1)
-        self.k.rasterise(sx, sy, 1.0 / zs, ok, self.target.faces, self._q, self._f, _bands())
-        fbuf = self._f.copy()
-        with np.errstate(divide="ignore"):
-            depth = np.where(fbuf >= 0, 1.0 / self._q, np.inf)
-        lit = np.empty(depth.shape, np.float32)
+        self._view.draw(self.k, sx, sy, 1.0 / zs, ok, self.target.faces)
+        shape = self._view.q.shape
+        depth, fbuf, lit = np.empty(shape), np.empty(shape, np.int32), np.empty(shape, np.float32)
         R_Tcam = np.ascontiguousarray(R_camT.T)
         o_T = -R_Tcam @ t_cam
-        self.k.shadow_lookup(depth, fbuf, R_Tcam, o_T, self._intr, self._smap, self.L_T, self._s_par, lit)
+        self.k.gbuffer(self._view.q, self._view.f, R_Tcam, o_T, self._intr, self._shadow.q, self.L_T, self._s_par,
+                       depth, fbuf, lit)
         return depth, fbuf, lit
