@@ -16,6 +16,7 @@ from rpo.fmus.build import DEFAULT_OUT
 from rpo.systems.replay_system import replay
 from rpo.systems.ssp import write_ssd
 from rpo.systems.structure import SystemStructure
+from rpo.systems.wiring import connect_estimate_feedback, connect_truth_feedback, connect_vision
 
 SYSTEMS = Path(__file__).resolve().parent
 FMU = {name: DEFAULT_OUT / f"{cls}.fmu" for name, cls in
@@ -81,6 +82,73 @@ PROXIMITY_CONTROLLER = {
 }
 
 
+def vision_closed_loop(name: str, stop_time: float, dynamics: dict, estimator: dict,
+                       controller: dict) -> SystemStructure:
+    """Dynamics, camera, estimator and controller in the loop (paper Fig. 4).
+
+    Parameters
+    ----------
+    name : str
+        System name.
+    stop_time : float
+        End of the run [s].
+    dynamics, estimator, controller : dict
+        Each component's parameters, name -> ``(value, note)``; the plant
+        also gets :data:`ORBIT`, the camera :data:`CAMERA`.
+
+    Returns
+    -------
+    SystemStructure
+        The controller on the estimates, the plant on the controller.
+    """
+    s = SystemStructure(name, base_step=0.1, stop_time=stop_time)
+    # declaration order = Gauss-Seidel stepping order: the camera samples the plant at t,
+    # the estimate and command follow in the same tick, the dynamics applies it over [t, t+h]
+    cam = s.add("camera", FMU["camera"], 5.0)
+    # the filters predict at 0.2 s (25 predictions per image): the controller at 0.1 s
+    # reads an estimate at most 0.1 s old (2 mm at the manoeuvre's 2 cm/s)
+    est = s.add("estimator", FMU["estimator"], 0.2)
+    ctl = s.add("controller", FMU["controller"], 0.1)
+    dyn = s.add("dynamics", FMU["dynamics"], 0.1)
+    s.initialization_order = ["dynamics", "camera", "estimator", "controller"]
+    _set(dyn, ORBIT)
+    _set(dyn, dynamics)
+    _set(cam, CAMERA)
+    _set(est, estimator)
+    _set(ctl, controller)
+    connect_vision(s)
+    connect_estimate_feedback(s)
+    return s
+
+
+def truth_feedback(name: str, stop_time: float, dynamics: dict, controller: dict) -> SystemStructure:
+    """Dynamics and controller with true states (no vision): the design loop.
+
+    Parameters
+    ----------
+    name : str
+        System name.
+    stop_time : float
+        End of the run [s].
+    dynamics, controller : dict
+        Each component's parameters, name -> ``(value, note)``; the plant
+        also gets :data:`ORBIT`.
+
+    Returns
+    -------
+    SystemStructure
+        The controller on the plant's true state, the plant on the controller.
+    """
+    s = SystemStructure(name, base_step=0.1, stop_time=stop_time)
+    dyn = s.add("dynamics", FMU["dynamics"], 0.1)
+    ctl = s.add("controller", FMU["controller"], 0.1)
+    _set(dyn, ORBIT)
+    _set(dyn, dynamics)
+    _set(ctl, controller)
+    connect_truth_feedback(s)
+    return s
+
+
 def proximity(stop_time: float = 1000.0) -> SystemStructure:
     """Dynamics, camera, estimator and controller in the loop (paper Fig. 4, §3.3).
 
@@ -94,27 +162,8 @@ def proximity(stop_time: float = 1000.0) -> SystemStructure:
     SystemStructure
         The system written as ``systems/proximity.ssd``.
     """
-    s = SystemStructure("proximity", base_step=0.1, stop_time=stop_time)
-    # declaration order = Gauss-Seidel stepping order: the camera samples the plant at t,
-    # the estimate and command follow in the same tick, the dynamics applies it over [t, t+h]
-    cam = s.add("camera", FMU["camera"], 5.0)
-    # the filters predict at 0.2 s (25 predictions per image): the controller at 0.1 s
-    # reads an estimate at most 0.1 s old (2 mm at the manoeuvre's 2 cm/s)
-    est = s.add("estimator", FMU["estimator"], 0.2)
-    ctl = s.add("controller", FMU["controller"], 0.1)
-    dyn = s.add("dynamics", FMU["dynamics"], 0.1)
-    s.initialization_order = ["dynamics", "camera", "estimator", "controller"]
-    _set(dyn, ORBIT)
-    _set(dyn, PROXIMITY_DYNAMICS)
-    _set(cam, CAMERA)
-    _set(est, PROXIMITY_ESTIMATOR)
-    _set(ctl, PROXIMITY_CONTROLLER)
-    _connect_vision(s)
-    for name in ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T"):
-        s.connect(f"estimator.{name}_est", f"controller.{name}")
-    s.connect("estimator.est_valid", "controller.est_valid")
-    _close_control_loop(s)
-    return s
+    return vision_closed_loop("proximity", stop_time, PROXIMITY_DYNAMICS, PROXIMITY_ESTIMATOR,
+                              PROXIMITY_CONTROLLER)
 
 
 def truth_loop(stop_time: float = 1000.0) -> SystemStructure:
@@ -131,34 +180,7 @@ def truth_loop(stop_time: float = 1000.0) -> SystemStructure:
         The system written as ``systems/truth_loop.ssd``: the plant and
         controller parameters of :func:`proximity`.
     """
-    s = SystemStructure("truth_loop", base_step=0.1, stop_time=stop_time)
-    dyn = s.add("dynamics", FMU["dynamics"], 0.1)
-    ctl = s.add("controller", FMU["controller"], 0.1)
-    _set(dyn, ORBIT)
-    _set(dyn, PROXIMITY_DYNAMICS)
-    _set(ctl, PROXIMITY_CONTROLLER)
-    for name in ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T"):
-        s.connect(f"dynamics.{name}", f"controller.{name}")  # truth instead of estimates: the design switch
-    _close_control_loop(s)
-    return s
-
-
-def _connect_vision(s: SystemStructure) -> None:
-    """Plant -> camera -> estimator, and the plant's attitude, gyro and thrust to the estimator."""
-    for name in ("r_CT_C", "q_TC", "sun_C"):
-        s.connect(f"dynamics.{name}", f"camera.{name}")
-    for name in ("img_left", "img_right", "frame_count", "t_capture"):
-        s.connect(f"camera.{name}", f"estimator.{name}")
-    for name in ("q_CI", "q_HI", "omega_gyro_C"):
-        s.connect(f"dynamics.{name}", f"estimator.{name}")
-    s.connect("dynamics.F_applied_C", "estimator.F_C")  # the thrust actually applied (known to the chaser)
-
-
-def _close_control_loop(s: SystemStructure) -> None:
-    """Gyro rate into the controller, its force and torque back into the plant."""
-    s.connect("dynamics.omega_gyro_C", "controller.omega_IC_C")
-    for name in ("F_C", "T_C"):
-        s.connect(f"controller.{name}", f"dynamics.{name}")
+    return truth_feedback("truth_loop", stop_time, PROXIMITY_DYNAMICS, PROXIMITY_CONTROLLER)
 
 
 # -- motion estimation of a tumbling target (paper section 2.6, Fig. 7-8) ------------
@@ -202,7 +224,7 @@ def motion_estimation(stop_time: float = 100.0, name: str = "motion_estimation")
         "r_CT_C0": ([0.0, -18.7, 0.0], "expected pose at the first image"),
         "q_TC0": ([0.0, 0.0, 0.0, 1.0], "expected relative attitude at the first image"),
     })
-    _connect_vision(s)
+    connect_vision(s)
     return s
 
 

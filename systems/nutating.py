@@ -21,8 +21,7 @@ import numpy as np
 
 from rpo.blocks import frames
 from rpo.blocks.dynamics.target_motion import Nutation
-from rpo.systems.library import (CAMERA, FMU, N_ORBIT, ORBIT, SYSTEMS, THRUST_MAX, THRUST_NOTE, _close_control_loop,
-                                 _connect_vision, _set)
+from rpo.systems.library import N_ORBIT, SYSTEMS, THRUST_MAX, THRUST_NOTE, truth_feedback, vision_closed_loop
 from rpo.systems.ssp import write_ssd
 from rpo.systems.structure import SystemStructure
 
@@ -102,23 +101,7 @@ def nutating_follow(stop_time: float = STOP) -> SystemStructure:
     SystemStructure
         The system written as ``systems/nutating_follow.ssd``.
     """
-    s = SystemStructure("nutating_follow", base_step=0.1, stop_time=stop_time)
-    cam = s.add("camera", FMU["camera"], 5.0)  # stepping order and rates as in the proximity system
-    est = s.add("estimator", FMU["estimator"], 0.2)
-    ctl = s.add("controller", FMU["controller"], 0.1)
-    dyn = s.add("dynamics", FMU["dynamics"], 0.1)
-    s.initialization_order = ["dynamics", "camera", "estimator", "controller"]
-    _set(dyn, ORBIT)
-    _set(dyn, NUT_DYNAMICS)
-    _set(cam, CAMERA)
-    _set(est, NUT_ESTIMATOR)
-    _set(ctl, NUT_CONTROLLER)
-    _connect_vision(s)
-    for name in ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T"):
-        s.connect(f"estimator.{name}_est", f"controller.{name}")
-    s.connect("estimator.est_valid", "controller.est_valid")
-    _close_control_loop(s)
-    return s
+    return vision_closed_loop("nutating_follow", stop_time, NUT_DYNAMICS, NUT_ESTIMATOR, NUT_CONTROLLER)
 
 
 def nutating_follow_truth(stop_time: float = STOP) -> SystemStructure:
@@ -134,16 +117,7 @@ def nutating_follow_truth(stop_time: float = STOP) -> SystemStructure:
     SystemStructure
         The system written as ``systems/nutating_follow_truth.ssd``.
     """
-    s = SystemStructure("nutating_follow_truth", base_step=0.1, stop_time=stop_time)
-    dyn = s.add("dynamics", FMU["dynamics"], 0.1)
-    ctl = s.add("controller", FMU["controller"], 0.1)
-    _set(dyn, ORBIT)
-    _set(dyn, NUT_DYNAMICS)
-    _set(ctl, NUT_CONTROLLER)
-    for name in ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T"):
-        s.connect(f"dynamics.{name}", f"controller.{name}")
-    _close_control_loop(s)
-    return s
+    return truth_feedback("nutating_follow_truth", stop_time, NUT_DYNAMICS, NUT_CONTROLLER)
 
 
 BUILDERS = {"nutating_follow": nutating_follow, "nutating_follow_truth": nutating_follow_truth}

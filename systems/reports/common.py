@@ -1,4 +1,4 @@
-"""What every report uses: result columns, summary files, the figure backend.
+"""What every report uses: result columns, summary files, block parameters, the figure backend.
 
 The bottom of :mod:`rpo.systems.reports`: it imports no other report module.
 """
@@ -47,6 +47,34 @@ def reliable_count(samples: np.ndarray) -> int:
     new = np.flatnonzero(np.diff(n) > 0) + 1
     first = int(n[0] > 0 and samples["estimator.meas_reliable"][0] > 0.5)
     return int(np.sum(samples["estimator.meas_reliable"][new] > 0.5)) + first
+
+
+def block_params(spec, raw: dict) -> dict:
+    """Block parameters from FMI start values (vectors re-assembled from ``name[i]``).
+
+    Parameters
+    ----------
+    spec : BlockSpec
+        The block's declaration.
+    raw : dict
+        A component's parameter values by FMI scalar name.
+
+    Returns
+    -------
+    dict
+        Values by parameter name, for the block's constructor; parameters
+        the system does not set are left out (their defaults apply).
+    """
+    out = {}
+    for p in spec.params:
+        if p.size == 1 and p.name in raw:
+            out[p.name] = raw[p.name]
+        elif p.size > 1 and f"{p.name}[1]" in raw:
+            vals = list(np.atleast_1d(p.default_value()))
+            for k in range(p.size):
+                vals[k] = raw.get(f"{p.name}[{k + 1}]", vals[k])
+            out[p.name] = vals
+    return out
 
 
 # Every summary key of the shipped reports and its unit ("1": a count or a ratio). Keys are what

@@ -19,7 +19,7 @@ from rpo.blocks.estimator.block import VisionEstimatorBlock
 from rpo.blocks.estimator.registration import register
 from rpo.blocks.estimator.stereo import stereo_points
 from rpo.blocks.frames import dcm
-from rpo.systems.reports.common import figure, save_figure, vector
+from rpo.systems.reports.common import block_params, figure, save_figure, vector
 
 
 def overlay_points(block: VisionEstimatorBlock, left: str, right: str, q_TC0: np.ndarray,
@@ -44,7 +44,7 @@ def overlay_points(block: VisionEstimatorBlock, left: str, right: str, q_TC0: np
 def fig14(structure, samples: np.ndarray, images: dict[float, tuple[str, str]], path: Path,
           title: str = "Fig. 14: left images, measured points (blue) and matched model points (red)") -> None:
     """Write a row of panels, one per grabbed image time."""
-    block = VisionEstimatorBlock(_params(structure.component("estimator").params))
+    block = VisionEstimatorBlock(block_params(VisionEstimatorBlock.spec, structure.component("estimator").params))
     times = sorted(images)
     plt = figure()
     fig, axes = plt.subplots(1, len(times), figsize=(3.6 * len(times), 3.2), squeeze=False)
@@ -64,17 +64,3 @@ def fig14(structure, samples: np.ndarray, images: dict[float, tuple[str, str]], 
     save_figure(fig, path, dpi=100)
     plt.close(fig)
 
-
-def _params(raw: dict) -> dict:
-    """Block parameters from FMI start values (vectors re-assembled from ``name[i]``)."""
-    spec = VisionEstimatorBlock.spec
-    out = {}
-    for p in spec.params:
-        if p.size == 1 and p.name in raw:
-            out[p.name] = raw[p.name]
-        elif p.size > 1 and f"{p.name}[1]" in raw:
-            vals = list(np.atleast_1d(p.default_value()))
-            for k in range(p.size):
-                vals[k] = raw.get(f"{p.name}[{k + 1}]", vals[k])
-            out[p.name] = vals
-    return out

@@ -4,47 +4,18 @@ Scenario C compares the Δv its vision loop spends with what the same
 manoeuvre costs on true states. Rather than a second FMU run, the report
 builds the dynamics and controller blocks from the system's own parameter
 values and runs them through the same master (:mod:`rpo.systems.master.inprocess`),
-the truth wired in exactly as ``nutating_follow_truth.ssd`` wires it.
+the truth wired by the same function as ``nutating_follow_truth.ssd``
+(:func:`rpo.systems.wiring.connect_truth_feedback`).
 """
 
 from __future__ import annotations
-
-import numpy as np
 
 from rpo.blocks.controller import ControllerBlock
 from rpo.blocks.dynamics import DynamicsBlock
 from rpo.systems.master.inprocess import BlockSystem, simulate_blocks
 from rpo.systems.master.options import RunOptions
-
-TRUTH = ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T")
-
-
-def block_params(spec, raw: dict) -> dict:
-    """Block parameters from FMI start values (vectors re-assembled from ``name[i]``).
-
-    Parameters
-    ----------
-    spec : BlockSpec
-        The block's declaration.
-    raw : dict
-        A component's parameter values by FMI scalar name.
-
-    Returns
-    -------
-    dict
-        Values by parameter name, for the block's constructor; parameters
-        the system does not set are left out (their defaults apply).
-    """
-    out = {}
-    for p in spec.params:
-        if p.size == 1 and p.name in raw:
-            out[p.name] = raw[p.name]
-        elif p.size > 1 and f"{p.name}[1]" in raw:
-            vals = list(np.atleast_1d(p.default_value()))
-            for k in range(p.size):
-                vals[k] = raw.get(f"{p.name}[{k + 1}]", vals[k])
-            out[p.name] = vals
-    return out
+from rpo.systems.reports.common import block_params
+from rpo.systems.wiring import connect_truth_feedback
 
 
 def plain_system(structure) -> BlockSystem:
@@ -99,10 +70,6 @@ def truth_twin(structure, stop_time: float | None = None, record=None):
     s = BlockSystem(f"{structure.name}_truth", base_step=structure.base_step)
     s.add("dynamics", DynamicsBlock(block_params(DynamicsBlock.spec, dyn_c.params)), structure.step_of(dyn_c))
     s.add("controller", ControllerBlock(block_params(ControllerBlock.spec, ctl_c.params)), structure.step_of(ctl_c))
-    for name in TRUTH:
-        s.connect(f"dynamics.{name}", f"controller.{name}")
-    s.connect("dynamics.omega_gyro_C", "controller.omega_IC_C")
-    for name in ("F_C", "T_C"):
-        s.connect(f"controller.{name}", f"dynamics.{name}")
+    connect_truth_feedback(s)
     stop = structure.stop_time if stop_time is None else stop_time
     return simulate_blocks(s, RunOptions(stop_time=stop, record=record))

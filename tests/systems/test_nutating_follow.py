@@ -24,8 +24,8 @@ from rpo.systems.nutating import BUILDERS, NUTATION, OMEGA0, nutating_follow
 from rpo.systems.library import SYSTEMS
 from rpo.systems.reports.nutating import image_observers, nutating_report, reference_in_H, series
 from rpo.systems.reports.truth_loop import truth_loop_series
-from rpo.systems.reports.twin import block_params, plain_system, truth_twin
-from rpo.systems.reports.common import vector
+from rpo.systems.reports.common import block_params, vector
+from rpo.systems.reports.twin import plain_system, truth_twin
 from rpo.systems.ssp import read_system
 
 
