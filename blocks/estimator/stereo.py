@@ -165,28 +165,22 @@ def disparity_map(left: np.ndarray, right: np.ndarray, config: StereoConfig, ref
     bm = _matcher(config)
     invalid_level = (config.min_disparity - 1) * 16
     raw = bm.compute(left_f, right_f)  # int16, 1/16 px
-    # the checks below only touch pixels BM matched (the target, not the sky)
-    v, u = np.nonzero(raw > invalid_level)
-    d16 = raw[v, u].astype(np.int32)
-    keep = np.ones(u.size, bool)
+    # the checks as whole-crop masks: on a crop that is mostly target, cheaper
+    # than gathering BM's matched pixels one by one
+    keep = raw > invalid_level
     if config.dark_threshold > 0:
-        keep &= left[v, u] >= config.dark_threshold
+        keep &= left >= config.dark_threshold
     if config.lr_max_diff >= 0:
         # Right-reference disparity by the flip trick: in mirrored images the
         # right view becomes a left view with the same positive disparities.
-        raw_r = bm.compute(np.ascontiguousarray(right_f[:, ::-1]), np.ascontiguousarray(left_f[:, ::-1]))[:, ::-1]
-        ur = u - ((d16 + 8) >> 4)  # nearest right pixel u - d
-        inside = ur >= 0
-        d_r = np.full(u.size, invalid_level, np.int32)
-        d_r[inside] = raw_r[v[inside], ur[inside]]
-        keep &= (d_r > invalid_level) & (np.abs(d16 - d_r) <= 16.0 * config.lr_max_diff)
+        raw_r = bm.compute(np.ascontiguousarray(right_f[:, ::-1]), np.ascontiguousarray(left_f[:, ::-1]))
+        keep &= _lr_consistent(raw, raw_r, invalid_level, config.lr_max_diff)
     if config.log_energy_min > 0:
         if log is None:
             _, log = log_filter(left, config.log_sigma, 1.0)
-        energy = cv2.blur(np.abs(log), (config.window, config.window))
-        keep &= energy[v, u] >= config.log_energy_min
-    disp = np.zeros(raw.shape, np.float32)
-    disp[v[keep], u[keep]] = d16[keep] * (1.0 / 16.0)
+        keep &= cv2.blur(np.abs(log), (config.window, config.window)) >= config.log_energy_min
+    disp = raw * np.float32(1.0 / 16.0)  # float32, exact (multiples of 1/16)
+    disp[~keep] = 0.0
     if config.median_ksize:
         # Median over the map with invalid = 0: isolated matches surrounded by
         # failures are pulled to 0 and dropped (speckle removal).
@@ -197,6 +191,21 @@ def disparity_map(left: np.ndarray, right: np.ndarray, config: StereoConfig, ref
     if config.subpixel_refine if refine is None else refine:
         disp = refine_disparity(left, right, disp, config.window, config.subpixel_sigma, dark=config.dark_threshold)
     return disp
+
+
+def _lr_consistent(raw: np.ndarray, raw_r_mirrored: np.ndarray, invalid_level: int, max_diff: float) -> np.ndarray:
+    """Left-right check: the right-reference disparity at ``u - d`` agrees within ``max_diff`` [px].
+
+    ``raw_r_mirrored`` is BM's disparity of the mirrored, swapped pair (1/16 px),
+    column ``cols - 1 - x`` holding the right image's column x.
+    """
+    rows, cols = raw.shape
+    d16 = raw.astype(np.int32)
+    ur = np.arange(cols) - ((d16 + 8) >> 4)  # nearest right pixel u - d
+    inside = (ur >= 0) & (ur < cols)
+    flat = np.arange(rows)[:, None] * cols + (cols - 1 - np.clip(ur, 0, cols - 1))
+    d_r = np.take(raw_r_mirrored, flat)
+    return inside & (d_r > invalid_level) & (np.abs(d16 - d_r) <= 16.0 * max_diff)
 
 
 def reproject(u: np.ndarray, v: np.ndarray, d: np.ndarray, rig: Any) -> np.ndarray:
