@@ -199,13 +199,15 @@ def _lr_consistent(raw: np.ndarray, raw_r_mirrored: np.ndarray, invalid_level: i
     ``raw_r_mirrored`` is BM's disparity of the mirrored, swapped pair (1/16 px),
     column ``cols - 1 - x`` holding the right image's column x.
     """
-    rows, cols = raw.shape
+    cols = raw.shape[1]
     d16 = raw.astype(np.int32)
-    ur = np.arange(cols) - ((d16 + 8) >> 4)  # nearest right pixel u - d
+    ur = np.arange(cols, dtype=np.int32) - ((d16 + 8) >> 4)  # nearest right pixel u - d
     inside = (ur >= 0) & (ur < cols)
-    flat = np.arange(rows)[:, None] * cols + (cols - 1 - np.clip(ur, 0, cols - 1))
-    d_r = np.take(raw_r_mirrored, flat)
-    return inside & (d_r > invalid_level) & (np.abs(d16 - d_r) <= 16.0 * max_diff)
+    np.clip(ur, 0, cols - 1, out=ur)
+    d_r = np.take_along_axis(raw_r_mirrored, (cols - 1) - ur, axis=1)
+    diff = np.abs(np.subtract(d16, d_r, out=d16), out=d16)
+    # whole 1/16 px steps: |diff| <= 16 max_diff holds exactly when |diff| <= floor(16 max_diff)
+    return inside & (d_r > invalid_level) & (diff <= int(np.floor(16.0 * max_diff)))
 
 
 def reproject(u: np.ndarray, v: np.ndarray, d: np.ndarray, rig: Any) -> np.ndarray:
