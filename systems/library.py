@@ -207,6 +207,9 @@ def motion_estimation(stop_time: float = 100.0, name: str = "motion_estimation")
     est = s.add("estimator", FMU["estimator"], 0.5)
     dyn = s.add("dynamics", FMU["dynamics"], 0.1)
     s.initialization_order = ["dynamics", "camera", "estimator"]
+    # the camera samples the plant at the start of its step: stepped first it images the
+    # state at t (the topological order would step the dynamics first and hand it t + h)
+    s.stepping_order = ["camera", "estimator", "dynamics"]
     _set(dyn, ORBIT)
     _set(dyn, {
         "r_TC_H0": ([0.0, 18.7, 0.0], "the paper's 1870 mm lab range x10, along-track: a CW equilibrium "
@@ -248,20 +251,24 @@ BUILDERS = {"free_drift": free_drift, "proximity": proximity, "truth_loop": trut
             "replay": replay}
 
 
-def write_all(folder: Path = SYSTEMS) -> list[Path]:
+def write_all(folder: Path = SYSTEMS, builders: dict | None = None) -> list[Path]:
     """Write every shipped system into ``folder`` (FMU paths relative to it).
 
     Parameters
     ----------
     folder : path
         Where the ``<name>.ssd`` files go (default: ``systems/``).
+    builders : dict, optional
+        System name -> function returning its ``SystemStructure``
+        (default: :data:`BUILDERS`).
 
     Returns
     -------
     list of Path
-        The files written, in :data:`BUILDERS` order.
+        The files written, in ``builders`` order.
     """
-    return [write_ssd(build(), Path(folder) / f"{name}.ssd") for name, build in BUILDERS.items()]
+    builders = BUILDERS if builders is None else builders
+    return [write_ssd(build(), Path(folder) / f"{name}.ssd") for name, build in builders.items()]
 
 
 if __name__ == "__main__":

@@ -74,6 +74,11 @@ class SystemStructure:
     # stepping order. A loop needs it when the component that starts the
     # stepping (a sensor sampling the plant) must see the plant's initial state.
     initialization_order: list[str] = field(default_factory=list)
+    # Gauss-Seidel stepping order; empty: the topological order of the connections
+    # (master/scheduler.py). An open chain plant -> sensor needs it when the sensor
+    # samples at the start of its step: stepped after the plant it would read the
+    # plant's state at t + h and label it t.
+    stepping_order: list[str] = field(default_factory=list)
 
     # -- building -----------------------------------------------------------
     def add(self, name: str, fmu: str | Path, step: float | None = None, **params: Any) -> Component:
@@ -193,6 +198,8 @@ class SystemStructure:
             problems.extend(self._component_problems(comp))
         if self.initialization_order and sorted(self.initialization_order) != sorted(seen):
             problems.append(f"initialization order {self.initialization_order} must name every component once")
+        if self.stepping_order and sorted(self.stepping_order) != sorted(seen):
+            problems.append(f"stepping order {self.stepping_order} must name every component once")
         if not problems:
             problems.extend(self._connection_problems())
         if problems:

@@ -168,6 +168,7 @@ class BlockSystem:
     components: list[BlockComponent] = field(default_factory=list)
     connections: list[Connection] = field(default_factory=list)
     initialization_order: list[str] = field(default_factory=list)
+    stepping_order: list[str] = field(default_factory=list)  # as SystemStructure.stepping_order
 
     def add(self, name: str, block: Any, step: float | None = None, **inputs: Any) -> BlockComponent:
         """Add a block instance (built with its parameters), with input start values; return it."""

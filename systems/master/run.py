@@ -177,7 +177,8 @@ def _loop(system: Any, slaves: dict[str, Any], watchers: list[Observer], options
     h0, t0 = system.base_step, system.start_time
     decimation = {c.name: system.decimation(c) for c in system.components}
     transfers = Transfers(slaves, system.connections)
-    order = gauss_seidel_order([c.name for c in system.components], transfers.sources_of())
+    order = list(getattr(system, "stepping_order", None) or
+                 gauss_seidel_order([c.name for c in system.components], transfers.sources_of()))
     algorithm = FixedStepAlgorithm(order, decimation, t0, h0, n_ticks, options.algorithm)
     recorder = _Recording(slaves, options.record)
     hooks = _Hooks(slaves, watchers, options.manipulators)

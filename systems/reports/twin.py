@@ -44,6 +44,7 @@ def plain_system(structure) -> BlockSystem:
         cls = classes[c.name]
         s.add(c.name, cls(block_params(cls.spec, c.params)), structure.step_of(c))
     s.initialization_order = list(structure.initialization_order)
+    s.stepping_order = list(getattr(structure, "stepping_order", []))
     s.connections.extend(structure.connections)
     return s
 

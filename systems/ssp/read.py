@@ -84,6 +84,9 @@ def _structure(root: etree._Element, path: Path) -> SystemStructure:
     order = system.find(f"ssd:Annotations/ssc:Annotation[@type='{RPO_ANNOTATION}']/rpo:InitializationOrder", NS)
     if order is not None:
         structure.initialization_order = (order.get("components") or "").split()
+    stepping = system.find(f"ssd:Annotations/ssc:Annotation[@type='{RPO_ANNOTATION}']/rpo:SteppingOrder", NS)
+    if stepping is not None:
+        structure.stepping_order = (stepping.get("components") or "").split()
     for con in system.findall("ssd:Connections/ssd:Connection", NS):
         attrs = [con.get(a) for a in ("startElement", "startConnector", "endElement", "endConnector")]
         if not all(attrs):

@@ -71,10 +71,14 @@ def _document(structure: SystemStructure, fmu_source) -> etree._Element:
     for con in structure.connections:
         etree.SubElement(cons, q("ssd:Connection"), startElement=con.src, startConnector=con.src_var,
                          endElement=con.dst, endConnector=con.dst_var)
-    if structure.initialization_order:
+    stepping = getattr(structure, "stepping_order", [])
+    if structure.initialization_order or stepping:
         # rpo's own annotation (other tools skip unknown annotation types)
         ann = etree.SubElement(etree.SubElement(system, q("ssd:Annotations")), q("ssc:Annotation"), type=RPO_ANNOTATION)
-        etree.SubElement(ann, q("rpo:InitializationOrder"), components=" ".join(structure.initialization_order))
+        if structure.initialization_order:
+            etree.SubElement(ann, q("rpo:InitializationOrder"), components=" ".join(structure.initialization_order))
+        if stepping:
+            etree.SubElement(ann, q("rpo:SteppingOrder"), components=" ".join(stepping))
     _units(root, structure)
     exp = etree.SubElement(root, q("ssd:DefaultExperiment"), startTime=repr(float(structure.start_time)))
     if structure.stop_time is not None:

@@ -23,6 +23,7 @@ def make(ramp_fmu) -> SystemStructure:
     s.connect("fast.y", "slow.x_in")
     s.connect("slow.v_out", "fast.v_in")
     s.initialization_order = ["slow", "fast"]
+    s.stepping_order = ["slow", "fast"]
     return s
 
 
@@ -35,6 +36,7 @@ def test_round_trip_keeps_everything(ramp_fmu, tmp_path):
     assert back.component("fast").params == {"k": 2.0, "label_in": "hi"}
     assert back.connections == s.connections
     assert back.initialization_order == ["slow", "fast"]
+    assert back.stepping_order == ["slow", "fast"]
 
 
 def test_written_file_uses_libcosim_prefixes_and_annotations(ramp_fmu, tmp_path):

@@ -105,3 +105,30 @@ def test_problems_are_gathered_before_running():
     assert "'y' is not an input (set to 1.0)" in msg
     with pytest.raises(SystemStructureError, match="a.nope: no such variable"):
         s.connect("a.nope", "b.x_in")
+
+
+def _chain(stepping_order=()):
+    s = BlockSystem("chain", base_step=0.1)
+    s.add("a", RampBlock({"y0": 3.0}))
+    s.add("b", RampBlock())
+    s.connect("a.y", "b.x_in")
+    s.stepping_order = list(stepping_order)
+    return s
+
+
+def test_stepping_order_decides_what_a_sampler_sees():
+    # topological order (a first): b reads a.y of the same tick, 3 + 10 * 0.3;
+    # an explicit order stepping b first hands it a.y of the previous tick, 3 + 10 * 0.2
+    # (a camera stepped before the plant images the state at the start of its step)
+    same_tick = simulate_blocks(_chain(), RunOptions(stop_time=0.3)).samples["b.x_out"][-1]
+    previous = simulate_blocks(_chain(["b", "a"]), RunOptions(stop_time=0.3)).samples["b.x_out"][-1]
+    assert same_tick == pytest.approx(6.0) and previous == pytest.approx(5.0)
+
+
+def test_stepping_order_must_name_every_component():
+    s = SystemStructure("chain", base_step=0.1)
+    s.add("a", FIXTURES / "none.fmu")
+    s.add("b", FIXTURES / "none.fmu")
+    s.stepping_order = ["a"]
+    with pytest.raises(SystemStructureError, match="stepping order"):
+        s.validate()
