@@ -5,9 +5,9 @@ call. ``initialize(t0, u)`` renders the first frame from the inputs at t0;
 ``step(t, dt, u)`` renders the pose held as input over ``[t, t + dt]`` and
 reports it as **captured at t** (``t_capture = t``), available from
 ``t + dt`` on. In the systems its step is 5 s, so it renders once per 5 s.
-"Captured at t" holds when the camera steps before the dynamics in the tick
-(the closed loop); in an open system the master steps the dynamics first and
-the pose held is that of ``t + h0`` (docs/architecture.md, order within a tick).
+"Captured at t" holds when the camera steps before the dynamics in the tick:
+the closed loop's order, and the explicit stepping order of the open systems
+(docs/architecture.md, order within a tick).
 
 Images leave as ``String`` values, 8-bit grey, lossless, in the codec the
 ``image_codec`` parameter names (:mod:`rpo.blocks.imagecodec`: ``raw``, the
