@@ -22,7 +22,7 @@ import numpy as np
 from rpo.blocks import frames
 from rpo.blocks.dynamics.target_motion import Nutation
 from rpo.systems.library import N_ORBIT, SYSTEMS, THRUST_MAX, THRUST_NOTE, truth_feedback, vision_closed_loop
-from rpo.systems.ssp import write_ssd
+from rpo.systems.library import write_all as write_systems
 from rpo.systems.structure import SystemStructure
 
 DEG = math.pi / 180.0
@@ -124,7 +124,7 @@ BUILDERS = {"nutating_follow": nutating_follow, "nutating_follow_truth": nutatin
 
 
 def write_all(folder: Path = SYSTEMS) -> list[Path]:
-    """Write the scenario C systems into ``folder``.
+    """Write the scenario C systems into ``folder`` (:func:`rpo.systems.library.write_all`).
 
     Parameters
     ----------
@@ -135,7 +135,7 @@ def write_all(folder: Path = SYSTEMS) -> list[Path]:
     -------
     list of Path
     """
-    return [write_ssd(build(), Path(folder) / f"{name}.ssd") for name, build in BUILDERS.items()]
+    return write_systems(folder, BUILDERS)
 
 
 if __name__ == "__main__":

@@ -49,6 +49,69 @@ def reliable_count(samples: np.ndarray) -> int:
     return int(np.sum(samples["estimator.meas_reliable"][new] > 0.5)) + first
 
 
+def error_rows(what: str, unit: str, x: np.ndarray, judged: str) -> dict:
+    """Median, 95th percentile and maximum of an estimation error, as summary rows.
+
+    Parameters
+    ----------
+    what : str
+        ``"position"`` or ``"attitude"``: the keys are ``est_<what>_error_<stat>``.
+    unit : str
+        Unit of ``x`` for the labels (``"m"``, ``"deg"``).
+    x : (N,) ndarray
+        The judged errors; NaN statistics when there are none.
+    judged : str
+        What the errors are judged over, in the labels (``"after 20 s"``).
+
+    Returns
+    -------
+    dict
+        Key -> ``(label, value)`` rows for :func:`write_summary`.
+    """
+    stats = ([float(np.median(x)), float(np.percentile(x, 95)), float(np.max(x))] if x.size
+             else [float("nan")] * 3)
+    return {f"est_{what}_error_{stat}": (f"{what} error {judged}, {stat} [{unit}]", value)
+            for stat, value in zip(("median", "p95", "max"), stats)}
+
+
+def image_rows(samples: np.ndarray) -> dict:
+    """The estimator's image counts (processed, reliable, unreliable), as summary rows.
+
+    Parameters
+    ----------
+    samples : structured ndarray
+        Recorded results with ``estimator.images_processed`` and
+        ``estimator.meas_reliable``.
+
+    Returns
+    -------
+    dict
+        Key -> ``(label, value)`` rows for :func:`write_summary`.
+    """
+    n_img = int(samples["estimator.images_processed"][-1])
+    reliable = reliable_count(samples)
+    return {"images_processed": ("images processed", n_img),
+            "measurements_reliable": ("measurements reliable", reliable),
+            "measurements_unreliable": ("measurements unreliable", n_img - reliable)}
+
+
+def timing_rows(result) -> dict:
+    """A run's wall time and real-time factor, as summary rows.
+
+    Parameters
+    ----------
+    result : RunResult
+        The run (``wall_time`` [s], ``real_time_factor``).
+
+    Returns
+    -------
+    dict
+        Key -> ``(label, value)`` rows for :func:`write_summary`.
+    """
+    return {"wall_time": ("wall time [s]", result.wall_time),
+            "real_time_factor": ("real-time factor", result.real_time_factor)}
+
+
 def block_params(spec, raw: dict) -> dict:
     """Block parameters from FMI start values (vectors re-assembled from ``name[i]``).
 

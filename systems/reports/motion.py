@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from rpo.blocks.frames import angle_between, canonical
-from rpo.systems.reports.common import figure, reliable_count, save_figure, vector, write_summary
+from rpo.systems.reports.common import (error_rows, figure, image_rows, save_figure, timing_rows, vector,
+                                        write_summary)
 from rpo.systems.reports.estimate import error_panels
 from rpo.systems.reports.envelope import envelope_rows
 
@@ -48,11 +49,12 @@ def motion_report(structure, result, out_dir: Path, images: dict | None = None) 
     Parameters
     ----------
     structure : SystemStructure
-        The system run.
+        The system run: its estimator's prior sets the envelope conditions.
     result : RunResult
-        Its recorded results.
+        The run: ``samples`` with the estimator's and the dynamics' poses,
+        ``wall_time``, ``real_time_factor`` and ``cpu_time``.
     out_dir : Path
-        Output folder.
+        Where the summary and the figures go.
     images : dict, optional
         Start time [s] -> (left, right) image strings grabbed during the run.
 
@@ -65,23 +67,15 @@ def motion_report(structure, result, out_dir: Path, images: dict | None = None) 
     e = motion_errors(s)
     converged = CONVERGED_S if e["t"][-1] > 2 * CONVERGED_S else 0.0  # a short run: judge all of it
     after = (e["t"] >= converged) & (s["estimator.est_valid"] > 0.5)
-    reliable = reliable_count(s)
-    n_img = int(s["estimator.images_processed"][-1])
     a = f"after {converged:.0f} s"  # the keys stay fixed; judged_after says from when
     rows = {  # key -> (the label of summary.txt, value); units in SUMMARY_UNITS
         "simulated_time": ("simulated [s]", float(e["t"][-1])),
         "judged_after": ("errors judged after [s]", converged),
+        **error_rows("attitude", "deg", e["att_deg"][after], a),
+        **error_rows("position", "m", e["pos_m"][after], a),
+        **image_rows(s),
+        **timing_rows(result),
     }
-    for what, unit, x in (("attitude", "deg", e["att_deg"][after]), ("position", "m", e["pos_m"][after])):
-        for stat, value in zip(("median", "p95", "max"), _stats(x)):
-            rows[f"est_{what}_error_{stat}"] = (f"{what} error {a}, {stat} [{unit}]", value)
-    rows.update({
-        "images_processed": ("images processed", n_img),
-        "measurements_reliable": ("measurements reliable", reliable),
-        "measurements_unreliable": ("measurements unreliable", n_img - reliable),
-        "wall_time": ("wall time [s]", result.wall_time),
-        "real_time_factor": ("real-time factor", result.real_time_factor),
-    })
     rows.update(envelope_rows(structure, s, e["att_deg"], e["pos_m"], getattr(result, "cpu_time", None)))  # issue 11
     summary = write_summary(out_dir, f"motion estimation of a tumbling target ({structure.name})", rows)["values"]
     fig = fig8_figure(e, s)
@@ -93,12 +87,6 @@ def motion_report(structure, result, out_dir: Path, images: dict | None = None) 
         fig14(structure, s, images, out_dir / "fig7_icp_matches.png",
               title="Fig. 7: ICP on the image series, measured points (blue) and model points after ICP (red)")
     return summary
-
-
-def _stats(x: np.ndarray) -> list[float]:
-    if x.size == 0:
-        return [float("nan")] * 3
-    return [float(np.median(x)), float(np.percentile(x, 95)), float(np.max(x))]
 
 
 def fig8_figure(e: dict, s: np.ndarray):

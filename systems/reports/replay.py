@@ -16,7 +16,7 @@ import numpy as np
 from numpy.lib import recfunctions
 
 from rpo.blocks.frames import angle_between
-from rpo.systems.reports.common import reliable_count, vector, write_summary
+from rpo.systems.reports.common import error_rows, image_rows, timing_rows, vector, write_summary
 from rpo.systems.reports.estimate import estimate_vs_truth
 
 _TRUTH = {f"replay.{name}[{i}]": f"dynamics.{name}[{i}]" for name, n in (("r_CT_C", 3), ("q_TC", 4))
@@ -55,11 +55,12 @@ def replay_report(structure, result, out_dir: Path, observers=()) -> dict:
     Parameters
     ----------
     structure : SystemStructure
-        The system run.
+        The replay system run (its name titles the summary).
     result : RunResult
-        Its recorded results.
+        The run: ``samples`` with the ``replay.*`` truth and the
+        ``estimator.*`` outputs, ``wall_time`` and ``real_time_factor``.
     out_dir : Path
-        Output folder.
+        Where the summary and the figure go.
     observers : sequence
         Unused (the registry's writer signature).
 
@@ -70,20 +71,10 @@ def replay_report(structure, result, out_dir: Path, observers=()) -> dict:
     """
     s = result.samples
     e = replay_errors(s)
-    n_img = int(s["estimator.images_processed"][-1])
-    reliable = reliable_count(s)
-    rows = {"simulated_time": ("simulated [s]", float(s["time"][-1]))}
-    for what, unit, x in (("position", "m", e["pos_m"]), ("attitude", "deg", e["att_deg"])):
-        stats = np.percentile(x, [50, 95, 100]).tolist() if x.size else [float("nan")] * 3
-        for stat, value in zip(("median", "p95", "max"), stats):
-            rows[f"est_{what}_error_{stat}"] = (f"{what} error vs the index's truth, {stat} [{unit}]", value)
-    rows.update({
-        "images_processed": ("images processed", n_img),
-        "measurements_reliable": ("measurements reliable", reliable),
-        "measurements_unreliable": ("measurements unreliable", n_img - reliable),
-        "wall_time": ("wall time [s]", result.wall_time),
-        "real_time_factor": ("real-time factor", result.real_time_factor),
-    })
+    judged = "vs the index's truth"
+    rows = {"simulated_time": ("simulated [s]", float(s["time"][-1])),
+            **error_rows("position", "m", e["pos_m"], judged), **error_rows("attitude", "deg", e["att_deg"], judged),
+            **image_rows(s), **timing_rows(result)}
     summary = write_summary(out_dir, f"estimator on recorded images ({structure.name})", rows)["values"]
     if e["judged"].any():  # the shared figure reads the truth under the plant's names
         truth = recfunctions.rename_fields(s, _TRUTH)

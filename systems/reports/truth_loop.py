@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rpo.systems.reports.common import figure, save_figure, vector, write_summary
+from rpo.systems.reports.common import figure, save_figure, timing_rows, vector, write_summary
 from rpo.systems.reports.relative import SETTLE_S, chaser_in_T
 
 AXES_T = ("X_T", "Y_T", "Z_T")
@@ -51,11 +51,12 @@ def truth_loop_report(structure, result, out_dir: Path, observers=()) -> None:
     Parameters
     ----------
     structure : SystemStructure
-        The system run.
+        The system run: its controller's ``m_C`` gives the Δv.
     result : RunResult
-        Its recorded results.
+        The run: ``samples`` with the columns of :func:`truth_loop_series`,
+        ``wall_time`` and ``real_time_factor``.
     out_dir : Path
-        Output folder.
+        Where the summary and ``truth_loop.png`` go.
     observers : sequence, optional
         The run's observers (unused: the report reads only the results).
 
@@ -86,8 +87,7 @@ def truth_loop_report(structure, result, out_dir: Path, observers=()) -> None:
         "theta_los_max": ("theta_LOS max over the run [deg]", float(np.nanmax(e["theta_LOS_deg"]))),
         "theta_los_max_after": (f"theta_LOS max {a} [deg]", float(np.nanmax(e["theta_LOS_deg"][after]))),
         "delta_v": ("delta-v of the thrusters [m/s]", float(e["dv"][-1])),
-        "wall_time": ("wall time [s]", result.wall_time),
-        "real_time_factor": ("real-time factor", result.real_time_factor),
+        **timing_rows(result),
     })
     _figure(e, settle, out_dir / "truth_loop.png")
 
