@@ -8,21 +8,29 @@ See ``docs/blocks/dynamics.md`` for the equations and measured accuracy.
 from __future__ import annotations
 
 import math
+from pathlib import Path
+from types import ModuleType
 from typing import Any, Mapping
 
 import numpy as np
 
 from rpo.blocks import frames
-from rpo.blocks.constants import R_E
+from rpo.blocks.constants import J2, MU, R_E
 from rpo.blocks.dynamics.actuators import saturate_force, scale_force, wheel_torque
 from rpo.blocks.dynamics.attitude import inertia_problems, inertia_tuples
 from rpo.blocks.dynamics.orbit import elements_to_inertial, hill_frame, hill_to_inertial, j2_acceleration
-from rpo.blocks.dynamics.propagator import ZERO3, Model, rk4_step
+from rpo.blocks.dynamics.propagator import ZERO3, Model
 from rpo.blocks.rotation_kernels import canonical, compose_inv, dcm_rows, mat_vec, quat_from_rows
 from rpo.blocks.dynamics.sensors import Gyro
 from rpo.blocks.dynamics.spec import SPEC
 from rpo.blocks.errors import ParameterError, PortError
+from rpo.blocks.jit import load_kernels
 from rpo.blocks.ports import Block
+
+
+def kernels() -> ModuleType:
+    """The compiled RK4 step (:mod:`rpo.blocks.dynamics.kernels`), loaded once per process."""
+    return load_kernels(Path(__file__).with_name("kernels.py"), "rpo_dynamics_kernels")
 
 
 class DynamicsBlock(Block):
@@ -64,6 +72,14 @@ class DynamicsBlock(Block):
         I_T, I_T_inv = inertia_tuples(p["I_T"])
         I_C, I_C_inv = inertia_tuples(p["I_C"])
         self.model = Model(bool(p["j2_on"]), 1.0 / p["m_C"], I_T, I_T_inv, I_C, I_C_inv)
+        # the same constants for the compiled step (kernels.py's prm layout)
+        self._k = kernels()
+        self._prm = np.array((MU, J2, R_E, float(self.model.j2_on), self.model.inv_mass_C,
+                              *I_T, *I_T_inv, *I_C, *I_C_inv))
+        # compile (or load from the disk cache) now, at instantiation, not inside the first step
+        warm = np.zeros(29)
+        warm[0], warm[15], warm[22] = 7e6, 1.0, 1.0
+        self._k.rk4_step(warm, 0.1, self._prm, np.zeros(3), np.zeros(3))
         self._F_max = tuple(p["thrust_max"].tolist())
         self._F_scale = tuple(p["thrust_scale"].tolist())
         self._T_max = tuple(p["wheel_torque_max"].tolist())
@@ -110,11 +126,12 @@ class DynamicsBlock(Block):
         # a thruster's scale error scales its limit too: clip to the nominal limit, then scale
         # (x * 1.0 is exact, so the default is bit-identical to no scale factor)
         F = scale_force(saturate_force(F_cmd, self._F_max), self._F_scale)
-        x, m, h_max = self.x, self.model, self._h_max
+        x, h_max, rk4_step, prm, F_arr = self.x, self._h_max, self._k.rk4_step, self._prm, np.array(F)
         taus = []
         for _ in range(n):
             tau = wheel_torque(T_cmd, x[26:29], self._T_max, h_max, h)
-            x = rk4_step(x, h, m, F, tau)
+            # propagator.rk4_step compiled (kernels.py): the same bits, ~1/10 of the time
+            x = tuple(rk4_step(np.array(x), h, prm, F_arr, np.array(tau)).tolist())
             if abs(x[26]) > h_max[0] or abs(x[27]) > h_max[1] or abs(x[28]) > h_max[2]:
                 # the limit is met exactly in exact arithmetic; clip the rounding
                 x = x[:26] + tuple(min(max(v, -hm), hm) for v, hm in zip(x[26:29], h_max))

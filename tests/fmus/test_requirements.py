@@ -34,7 +34,7 @@ def _names(reqs: list[str]) -> set[str]:
 
 
 @pytest.mark.parametrize("script, expected", [
-    ("rpo_dynamics_fmu.py", {"numpy", "scipy", "pythonfmu"}),
+    ("rpo_dynamics_fmu.py", {"numpy", "scipy", "pythonfmu", "numba"}),  # the compiled RK4 step (issue 13)
     ("rpo_controller_fmu.py", {"numpy", "pythonfmu", "numba"}),  # the compiled law, no scipy (issue 13)
     ("rpo_camera_fmu.py", {"numpy", "scipy", "pythonfmu", "numba", "embreex", "trimesh", "opencv-python-headless"}),
     ("rpo_estimator_fmu.py", {"numpy", "scipy", "pythonfmu", "filterpy", "trimesh", "embreex",

@@ -1,0 +1,159 @@
+"""The RK4 step of the 29-element state as one numba kernel, same bits.
+
+Why: the pure-Python right-hand side (``propagator.derivative``, on floats)
+runs four times a step and cost ~35 us of the block's ~100 us step; issue 13
+asks for the dynamics within 1.5x Basilisk's time. This is the same
+arithmetic, operation for operation and in the same order, compiled: without
+``fastmath`` LLVM neither reassociates nor fuses multiply-adds, so every
+state is the same double as the Python code's (``tests/blocks/dynamics/
+test_kernels.py`` compares whole runs bit for bit). Keep the two in step:
+a change to ``orbit.gravity_pair``, ``attitude.euler_rates``,
+``rotation_kernels.quat_rate``/``dcm_rows`` or ``propagator`` belongs here too.
+
+``prm`` layout: ``MU, J2, R_E, j2_on, 1/m_C``, then ``I_T``, ``I_T^-1``,
+``I_C``, ``I_C^-1`` (9 each, row-major). The constants are passed, not
+imported, because numba freezes a global's value into its disk cache.
+
+Loaded through :func:`rpo.blocks.jit.load_kernels` (stable path, disk cache).
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+N_PRM = 41
+I_T, I_T_INV, I_C, I_C_INV = 5, 14, 23, 32
+
+
+@njit(cache=True)
+def _j2(prm, x, y, z, out, o):
+    """``orbit.j2_acceleration`` into ``out[o:o+3]``."""
+    r2 = x * x + y * y + z * z
+    k = -1.5 * prm[1] * prm[0] * prm[2] * prm[2] / (r2 * r2 * math.sqrt(r2))
+    f = 5.0 * z * z / r2
+    out[o], out[o + 1], out[o + 2] = k * x * (1.0 - f), k * y * (1.0 - f), k * z * (3.0 - f)
+
+
+@njit(cache=True)
+def _gravity_pair(prm, x, y, z, dx, dy, dz, g):
+    """``orbit.gravity_pair`` into ``g[0:6]`` (``g[6:12]`` scratch)."""
+    MU = prm[0]
+    rt2 = x * x + y * y + z * z
+    s = 2.0 * (x * dx + y * dy + z * dz) + dx * dx + dy * dy + dz * dz
+    rc2 = rt2 + s
+    rt = math.sqrt(rt2)
+    rc = math.sqrt(rc2)
+    rc3 = rc2 * rc
+    rt3 = rt2 * rt
+    k = -MU / rt3
+    dinv3 = -s * (rt2 + rt * rc + rc2) / ((rt + rc) * rc3 * rt3)
+    gx = -MU * (dx / rc3 + x * dinv3)
+    gy = -MU * (dy / rc3 + y * dinv3)
+    gz = -MU * (dz / rc3 + z * dinv3)
+    if prm[3] == 0.0:
+        g[0], g[1], g[2], g[3], g[4], g[5] = k * x, k * y, k * z, gx, gy, gz
+        return
+    _j2(prm, x, y, z, g, 6)
+    _j2(prm, x + dx, y + dy, z + dz, g, 9)
+    bx, by, bz, ax, ay, az = g[6], g[7], g[8], g[9], g[10], g[11]
+    g[0], g[1], g[2] = k * x + bx, k * y + by, k * z + bz
+    g[3], g[4], g[5] = gx + (ax - bx), gy + (ay - by), gz + (az - bz)
+
+
+@njit(cache=True)
+def _quat_rate(x, i, w, out):
+    """``rotation_kernels.quat_rate`` of ``x[i:i+4]`` at rate ``x[w:w+3]`` into ``out[i:i+4]``."""
+    qx, qy, qz, s = x[i], x[i + 1], x[i + 2], x[i + 3]
+    wx, wy, wz = x[w], x[w + 1], x[w + 2]
+    out[i] = 0.5 * (-s * wx + qy * wz - qz * wy)
+    out[i + 1] = 0.5 * (-s * wy + qz * wx - qx * wz)
+    out[i + 2] = 0.5 * (-s * wz + qx * wy - qy * wx)
+    out[i + 3] = 0.5 * (qx * wx + qy * wy + qz * wz)
+
+
+@njit(cache=True)
+def _euler_rates(x, w, prm, i_I, i_inv, tau, h, out):
+    """``attitude.euler_rates`` of the rate ``x[w:w+3]`` into ``out[w:w+3]``."""
+    I, J = prm[i_I:i_I + 9], prm[i_inv:i_inv + 9]
+    wx, wy, wz = x[w], x[w + 1], x[w + 2]
+    Hx = I[0] * wx + I[1] * wy + I[2] * wz + h[0]
+    Hy = I[3] * wx + I[4] * wy + I[5] * wz + h[1]
+    Hz = I[6] * wx + I[7] * wy + I[8] * wz + h[2]
+    mx = tau[0] - (wy * Hz - wz * Hy)
+    my = tau[1] - (wz * Hx - wx * Hz)
+    mz = tau[2] - (wx * Hy - wy * Hx)
+    out[w] = J[0] * mx + J[1] * my + J[2] * mz
+    out[w + 1] = J[3] * mx + J[4] * my + J[5] * mz
+    out[w + 2] = J[6] * mx + J[7] * my + J[8] * mz
+
+
+@njit(cache=True)
+def derivative(x, prm, F, tau, out, g):
+    """``propagator.derivative`` into ``out`` (29); ``g`` (12) is scratch."""
+    _gravity_pair(prm, x[0], x[1], x[2], x[6], x[7], x[8], g)
+    # thrust {C} -> {I}: D_CI^T F with D_CI = rotation_kernels.dcm_rows(q_CI)
+    qx, qy, qz, s = x[19], x[20], x[21], x[22]
+    xx, yy, zz = qx * qx, qy * qy, qz * qz
+    xy, xz, yz = qx * qy, qx * qz, qy * qz
+    sx, sy, sz = s * qx, s * qy, s * qz
+    D0, D1, D2 = 1.0 - 2.0 * (yy + zz), 2.0 * (xy - sz), 2.0 * (xz + sy)
+    D3, D4, D5 = 2.0 * (xy + sz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - sx)
+    D6, D7, D8 = 2.0 * (xz - sy), 2.0 * (yz + sx), 1.0 - 2.0 * (xx + yy)
+    fx = D0 * F[0] + D3 * F[1] + D6 * F[2]
+    fy = D1 * F[0] + D4 * F[1] + D7 * F[2]
+    fz = D2 * F[0] + D5 * F[1] + D8 * F[2]
+    k = prm[4]
+    out[0], out[1], out[2], out[3], out[4], out[5] = x[3], x[4], x[5], g[0], g[1], g[2]
+    out[6], out[7], out[8] = x[9], x[10], x[11]
+    out[9], out[10], out[11] = g[3] + k * fx, g[4] + k * fy, g[5] + k * fz
+    _quat_rate(x, 12, 16, out)
+    zero = np.zeros(3)
+    _euler_rates(x, 16, prm, I_T, I_T_INV, zero, zero, out)
+    _quat_rate(x, 19, 23, out)
+    _euler_rates(x, 23, prm, I_C, I_C_INV, tau, x[26:29], out)
+    out[26], out[27], out[28] = -tau[0], -tau[1], -tau[2]
+
+
+@njit(cache=True)
+def rk4_step(x, h, prm, F, tau):
+    """``propagator.rk4_step``: one RK4 step of ``h`` [s], quaternions renormalised.
+
+    Parameters
+    ----------
+    x : (29,) ndarray
+        State (``propagator`` layout).
+    h : float
+        Step [s].
+    prm : (N_PRM,) ndarray
+        Constants by the module's layout.
+    F, tau : (3,) ndarray
+        Thrust [N] and wheel torque [N m] in {C}, held.
+
+    Returns
+    -------
+    (29,) ndarray
+        The state after the step.
+    """
+    n = x.shape[0]
+    k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    xs, g = np.empty(n), np.empty(12)
+    derivative(x, prm, F, tau, k1, g)
+    hh = 0.5 * h
+    for i in range(n):
+        xs[i] = x[i] + hh * k1[i]
+    derivative(xs, prm, F, tau, k2, g)
+    for i in range(n):
+        xs[i] = x[i] + hh * k2[i]
+    derivative(xs, prm, F, tau, k3, g)
+    for i in range(n):
+        xs[i] = x[i] + h * k3[i]
+    derivative(xs, prm, F, tau, k4, g)
+    h6 = h / 6.0
+    y = np.empty(n)
+    for i in range(n):
+        y[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    for i in (12, 19):
+        q = math.sqrt(y[i] * y[i] + y[i + 1] * y[i + 1] + y[i + 2] * y[i + 2] + y[i + 3] * y[i + 3])
+        y[i], y[i + 1], y[i + 2], y[i + 3] = y[i] / q, y[i + 1] / q, y[i + 2] / q, y[i + 3] / q
+    return y
