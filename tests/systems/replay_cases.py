@@ -26,6 +26,7 @@ from rpo.systems.images_out import ImageSaver
 from rpo.systems.master.inprocess import BlockSystem, simulate_blocks
 from rpo.systems.master.options import RunOptions
 from rpo.systems.reports.common import vector
+from rpo.systems.wiring import connect_vision
 
 ALT = 500e3
 I_T = [1300.0, 0, 0, 0, 1700.0, 0, 0, 0, 2000.0]
@@ -42,13 +43,8 @@ def _system(camera, estimator_params: dict) -> BlockSystem:
     s.add("dynamics", dyn, 0.5)
     s.add("camera", camera, 5.0)
     s.add("estimator", est, 0.5)
-    if isinstance(camera, CameraBlock):
-        for name in ("r_CT_C", "q_TC", "sun_C"):
-            s.connect(f"dynamics.{name}", f"camera.{name}")
-    for name in ("img_left", "img_right", "frame_count", "t_capture"):
-        s.connect(f"camera.{name}", f"estimator.{name}")
-    for name in ("q_CI", "q_HI", "omega_gyro_C"):
-        s.connect(f"dynamics.{name}", f"estimator.{name}")
+    # a replay camera has no pose inputs; no controller, so no thrust
+    connect_vision(s, camera_inputs=isinstance(camera, CameraBlock), applied_thrust=False)
     return s
 
 

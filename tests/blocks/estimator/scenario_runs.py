@@ -19,6 +19,7 @@ from rpo.blocks.frames import angle_between, inverse
 from rpo.renderer.block import CameraBlock
 from rpo.systems.master.inprocess import BlockSystem, simulate_blocks
 from rpo.systems.master.options import RunOptions
+from rpo.systems.wiring import connect_vision
 
 ALT = 500e3
 I_T = [1300.0, 0, 0, 0, 1700.0, 0, 0, 0, 2000.0]
@@ -42,12 +43,7 @@ def run_scenario(omega_IT_T0: Any, range_m: float = 18.7, stop: float = 60.0, es
     s.add("dynamics", dyn, STEP)
     s.add("camera", CameraBlock(), IMAGE)
     s.add("estimator", VisionEstimatorBlock(params), STEP)
-    for name in ("r_CT_C", "q_TC", "sun_C"):
-        s.connect(f"dynamics.{name}", f"camera.{name}")
-    for name in ("img_left", "img_right", "frame_count", "t_capture"):
-        s.connect(f"camera.{name}", f"estimator.{name}")
-    for name in ("q_CI", "q_HI", "omega_gyro_C"):
-        s.connect(f"dynamics.{name}", f"estimator.{name}")
+    connect_vision(s, applied_thrust=False)  # F_C unconnected: no thrust
     record = ["estimator.r_CT_C_est", "estimator.q_TC_est", "estimator.est_valid", "estimator.track_state",
               "estimator.omega_IT_T_est", "estimator.meas_reliable", "dynamics.r_CT_C", "dynamics.q_TC",
               "dynamics.omega_IT_T"]

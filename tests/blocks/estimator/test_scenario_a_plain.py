@@ -24,6 +24,7 @@ from rpo.renderer.block import CameraBlock
 from rpo.systems.master.inprocess import BlockSystem, simulate_blocks
 from rpo.systems.master.observers import Observer
 from rpo.systems.master.options import RunOptions
+from rpo.systems.wiring import connect_vision
 
 ALT = 500e3
 OMEGA_T0 = np.array([0.008, -0.010, 0.012])  # rad/s, |omega| = 1.0 deg/s
@@ -59,12 +60,7 @@ def _run():
     s.add("dynamics", dyn, STEP)  # F_C, T_C unconnected: zero
     s.add("camera", CameraBlock(), IMAGE)
     s.add("estimator", est, STEP)
-    for name in ("r_CT_C", "q_TC", "sun_C"):
-        s.connect(f"dynamics.{name}", f"camera.{name}")
-    for name in ("img_left", "img_right", "frame_count", "t_capture"):
-        s.connect(f"camera.{name}", f"estimator.{name}")
-    for name in ("q_CI", "q_HI", "omega_gyro_C"):
-        s.connect(f"dynamics.{name}", f"estimator.{name}")
+    connect_vision(s, applied_thrust=False)
     classes = _Classifications(est)
     record = ["estimator.r_CT_C_est", "estimator.q_TC_est", "estimator.est_valid", "estimator.omega_IT_T_est",
               "estimator.v_TC_C_est", "dynamics.r_CT_C", "dynamics.q_TC", "dynamics.omega_IT_T", "dynamics.v_TC_C"]
