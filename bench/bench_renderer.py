@@ -32,6 +32,28 @@ def _median_ms(fn, n: int) -> float:
     return 1e3 * float(np.median(times))
 
 
+def _cpu_best_ms(fn, n: int) -> float:
+    best = float("inf")
+    for _ in range(n):
+        t = time.process_time()  # both threads' CPU: steadier than wall time on a loaded machine
+        fn()
+        best = min(best, time.process_time() - t)
+    return 1e3 * best
+
+
+def _stages(renderer, n: int) -> None:
+    """CPU ms of the raster back end's stages; the rest of a pair is shading, Sun and sensor."""
+    from rpo.renderer.lighting import sun_in_T
+    from rpo.renderer.render import camera_pose
+    b, (r, q, sun) = renderer.backend, POSE
+    R, t = camera_pose(renderer.rig, r, q, 0)
+    pair = _cpu_best_ms(lambda: renderer.render(*POSE), n)
+    smap = _cpu_best_ms(lambda: b.prepare(sun_in_T(sun, q)), n)
+    view = _cpu_best_ms(lambda: b.view(R, t), n)
+    print(f"CPU best of {n}: pair {pair:.1f} ms = shadow map {smap:.1f} + 2 x view (raster + G-buffer) {view:.1f} "
+          f"+ shading, Sun and sensor {pair - smap - 2 * view:.1f} ms")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=21, help="repetitions (median)")
@@ -55,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"numba z-buffer + shadow map : {ms_raster:6.1f} ms/pair (repeat {ms_raster2:.1f})")
     print(f"embree rays in bbox + shadow: {ms_rays:6.1f} ms/pair")
     print(f"ratio rays / raster         : {ms_rays / min(ms_raster, ms_raster2):.2f}")
+    _stages(raster, n)
 
     text = encode_image(first.left)
     ms_enc = _median_ms(lambda i: encode_image(first.left), n)
