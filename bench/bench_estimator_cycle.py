@@ -5,7 +5,8 @@ images at a 0.5 s control step with a new pair every 5 s, and prints the median
 milliseconds per image cycle for decode, front surface, stereo, ICP and the
 filters (fusion of the image plus one predict step), the total against the
 100 ms target, and the same cycle with full-frame stereo (``use_roi`` off) as
-the in-process baseline. Then the tracking cycle with each use of the second
+the in-process baseline (stereo matches only the lit pixels' bounding box of
+either region, so on a target alone in the field both cost about the same). Then the tracking cycle with each use of the second
 core switched off and on (OpenCV's threads, ICP's threaded neighbour queries),
 and the filter predict and the tracking cycle against issue 13's budgets
 (0.05 ms, 30 ms) as ratios.
