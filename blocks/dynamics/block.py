@@ -101,6 +101,7 @@ class DynamicsBlock(Block):
                                        p["omega_IC_C0"], p["h_wheels_C0"]]).tolist())
         sun_I = D_HI.T @ (p["sun_H0"] / np.linalg.norm(p["sun_H0"]))
         self._sun_I = tuple(sun_I.tolist())
+        self._sun_arr = np.array(self._sun_I)
         self.gyro = Gyro(p["gyro_bias_C"], p["gyro_sigma"], p["gyro_seed"])
         return self._outputs(ZERO3, ZERO3)
 
@@ -166,6 +167,16 @@ class DynamicsBlock(Block):
         return j2_acceleration(*r_T) if self.model.j2_on else ZERO3
 
     def _outputs(self, F: tuple, tau: tuple) -> dict[str, Any]:
+        x = self.x
+        # the Hill frame, rotations and quaternions compiled (kernels.outputs: the same
+        # operations as orbit.hill_frame and rotation_kernels); the gyro's noise stays here
+        tail = np.array((*self.gyro.measure(x[23:26]), *x[26:29], *F, *tau))
+        flat = np.empty(52)
+        self._k.outputs(np.array(x), self._prm, self._sun_arr, tail, flat)
+        return {name: flat[a:b] for name, a, b in _OUTPUT_SLICES}
+
+    def _outputs_python(self, F: tuple, tau: tuple) -> dict[str, Any]:
+        """The outputs on Python floats: the reference ``kernels.outputs`` is tested against."""
         x = self.x
         rT, vT, dr, dv = x[0:3], x[3:6], x[6:9], x[9:12]
         q_TI, w_T, q_CI, w_C = x[12:16], x[16:19], x[19:23], x[23:26]

@@ -157,3 +157,103 @@ def rk4_step(x, h, prm, F, tau):
         q = math.sqrt(y[i] * y[i] + y[i + 1] * y[i + 1] + y[i + 2] * y[i + 2] + y[i + 3] * y[i + 3])
         y[i], y[i + 1], y[i + 2], y[i + 3] = y[i] / q, y[i + 1] / q, y[i + 2] / q, y[i + 3] / q
     return y
+
+
+@njit(cache=True)
+def _canonical(q, out, o):
+    """``rotation_kernels.canonical`` of ``q`` (4) into ``out[o:o+4]``."""
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if q[3] < 0.0:
+        n = -n
+    out[o], out[o + 1], out[o + 2], out[o + 3] = q[0] / n, q[1] / n, q[2] / n, q[3] / n
+
+
+@njit(cache=True)
+def _dcm_rows(q):
+    """``rotation_kernels.dcm_rows`` (row-major 9)."""
+    x, y, z, s = q[0], q[1], q[2], q[3]
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    sx, sy, sz = s * x, s * y, s * z
+    return np.array((1.0 - 2.0 * (yy + zz), 2.0 * (xy - sz), 2.0 * (xz + sy),
+                     2.0 * (xy + sz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - sx),
+                     2.0 * (xz - sy), 2.0 * (yz + sx), 1.0 - 2.0 * (xx + yy)))
+
+
+@njit(cache=True)
+def _mat_vec(D, v, out, o):
+    """``rotation_kernels.mat_vec`` into ``out[o:o+3]``."""
+    a, b, c = v[0], v[1], v[2]
+    out[o] = D[0] * a + D[1] * b + D[2] * c
+    out[o + 1] = D[3] * a + D[4] * b + D[5] * c
+    out[o + 2] = D[6] * a + D[7] * b + D[8] * c
+
+
+@njit(cache=True)
+def _quat_from_rows(D, out, o):
+    """``rotation_kernels.quat_from_rows`` (Shepperd) into ``out[o:o+4]``."""
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = D[0], D[1], D[2], D[3], D[4], D[5], D[6], D[7], D[8]
+    tr = m00 + m11 + m22
+    best = tr  # Python's max(): the first of equal maxima
+    for m in (m00, m11, m22):
+        if m > best:
+            best = m
+    q = np.empty(4)
+    if best == tr:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        q[0], q[1], q[2], q[3] = (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, 0.25 * s
+    elif best == m00:
+        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
+        q[0], q[1], q[2], q[3] = 0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s
+    elif best == m11:
+        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
+        q[0], q[1], q[2], q[3] = (m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
+        q[0], q[1], q[2], q[3] = (m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s
+    _canonical(q, out, o)
+
+
+@njit(cache=True)
+def outputs(x, prm, sun_I, tail, out):
+    """``DynamicsBlock._outputs``: the 52 output values in ``SPEC.outputs`` order into ``out``.
+
+    ``tail`` (12) holds what stays in Python: the gyro sample, the wheel
+    momenta, the applied force and torque; they are copied to ``out[40:52]``.
+    """
+    g = np.zeros(3)
+    if prm[3] != 0.0:
+        _j2(prm, x[0], x[1], x[2], g, 0)
+    # orbit.hill_frame
+    px, py, pz, vx, vy, vz = x[0], x[1], x[2], x[3], x[4], x[5]
+    hx, hy, hz = py * vz - pz * vy, pz * vx - px * vz, px * vy - py * vx
+    r = math.sqrt(px * px + py * py + pz * pz)
+    h = math.sqrt(hx * hx + hy * hy + hz * hz)
+    ax, ay, az = px / r, py / r, pz / r
+    nx, ny, nz = hx / h, hy / h, hz / h
+    D_HI = np.array((ax, ay, az, ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax, nx, ny, nz))
+    a_n = g[0] * nx + g[1] * ny + g[2] * nz
+    wx, wz = r * a_n / h, h / (r * r)
+    D_CI = _dcm_rows(x[19:23])
+    _mat_vec(D_HI, x[6:9], out, 0)
+    _mat_vec(D_HI, x[9:12], out, 3)
+    # Hill-frame derivative: subtract omega_IH x r (transport theorem)
+    v0, v1, v2 = out[3], out[4], out[5]
+    out[3], out[4], out[5] = v0 + wz * out[1], v1 - wz * out[0] + wx * out[2], v2 - wx * out[1]
+    _mat_vec(D_CI, x[6:9], out, 6)
+    out[6], out[7], out[8] = -out[6], -out[7], -out[8]
+    _mat_vec(D_CI, x[9:12], out, 9)
+    _canonical(x[12:16], out, 12)
+    out[16:19] = x[16:19]
+    _canonical(x[19:23], out, 19)
+    out[23:26] = x[23:26]
+    # rotation_kernels.compose_inv(q_TI, q_CI) = compose(q_TI, q_CI^-1)
+    a0, a1, a2, aw = x[12], x[13], x[14], x[15]
+    b0, b1, b2, bw = -x[19], -x[20], -x[21], x[22]
+    q = np.array((aw * b0 + bw * a0 + a1 * b2 - a2 * b1, aw * b1 + bw * a1 + a2 * b0 - a0 * b2,
+                  aw * b2 + bw * a2 + a0 * b1 - a1 * b0, aw * bw - a0 * b0 - a1 * b1 - a2 * b2))
+    _canonical(q, out, 26)
+    _quat_from_rows(D_HI, out, 30)
+    _mat_vec(D_CI, sun_I, out, 34)
+    _mat_vec(_dcm_rows(x[12:16]), sun_I, out, 37)
+    out[40:52] = tail

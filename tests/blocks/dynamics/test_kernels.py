@@ -42,3 +42,20 @@ def test_block_uses_the_kernel_and_stays_on_orbit():
         b.step(0.1 * i, 0.1, {"F_C": np.zeros(3), "T_C": np.zeros(3)})
     assert abs(np.linalg.norm(b.r_T_I) - r0) < 50.0  # near-circular orbit: |r| moves little in 10 s
     assert b._k is K
+
+
+@pytest.mark.parametrize("params", [{}, {"j2_on": True, "gyro_sigma": 1e-4}])
+def test_outputs_same_bits_as_python(params):
+    a, b = DynamicsBlock(params), DynamicsBlock(params)  # same seeds: the same gyro samples
+    a.initialize(0.0, {})
+    b.initialize(0.0, {})
+    rng = np.random.default_rng(4)
+    for i in range(300):
+        u = {"F_C": rng.normal(0, 0.05, 3), "T_C": rng.normal(0, 2e-3, 3)}
+        a.step(0.1 * i, 0.1, u)
+        b.step(0.1 * i, 0.1, u)
+        F, tau = (0.01, -0.02, 0.0), (1e-4, 0.0, -2e-4)
+        got, want = a._outputs(F, tau), b._outputs_python(F, tau)
+        assert got.keys() == want.keys()
+        for name in got:
+            np.testing.assert_array_equal(got[name].view(np.uint64), want[name].view(np.uint64), err_msg=name)
