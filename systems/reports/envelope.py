@@ -181,6 +181,12 @@ def outcome(s: np.ndarray, att_deg: np.ndarray, pos_m: np.ndarray, min_points: i
     return out
 
 
+# the recorded columns the envelope rows read (vectors by their first element)
+_NEEDED = ("time", "estimator.images_processed", "estimator.n_points", "estimator.meas_reliable",
+           "estimator.est_valid", "dynamics.r_CT_C[1]", "dynamics.q_TC[1]", "dynamics.sun_C[1]",
+           "dynamics.omega_IT_T[1]")
+
+
 def envelope_rows(structure, s: np.ndarray, att_deg: np.ndarray, pos_m: np.ndarray,
                   step_time: dict[str, float] | None = None) -> dict:
     """Summary rows (key -> ``(label, value)``) of the envelope metrics.
@@ -197,7 +203,15 @@ def envelope_rows(structure, s: np.ndarray, att_deg: np.ndarray, pos_m: np.ndarr
         Wall time [s] each component spent in its steps (the master's
         ``cpu_time``); the estimator's over the images processed is the
         cycle time (its predict-only steps add ~45 us each).
+
+    Returns
+    -------
+    dict
+        Empty when a column the rows read was not recorded.
     """
+    missing = [c for c in _NEEDED if c not in (s.dtype.names or ())]
+    if missing:  # a run recorded with --output-variables: the other rows still get written
+        return {}
     r0, q0, min_points = estimator_prior(structure)
     values = {**conditions(s, r0, q0), **outcome(s, att_deg, pos_m, min_points)}
     n_img = int(s["estimator.images_processed"][-1])

@@ -135,8 +135,7 @@ def test_fig8_has_errors_on_separate_axes_with_units(samples, tmp_path):
     assert labels == ["q_TC [-]", "attitude error [deg]", "position error [m]"]
     lines = {ln.get_label(): ln for ln in fig.axes[2].get_lines()}
     np.testing.assert_allclose(lines["|r_CT_C est - true|"].get_ydata(), np.linalg.norm(EST_OFFSET_C))  # not x10
-    structure = types.SimpleNamespace(name="motion_estimation")
-    motion_report(structure, _result(samples), tmp_path)
+    motion_report(read_system(SYSTEMS / "motion_estimation.ssd"), _result(samples), tmp_path)
     assert (tmp_path / "fig8_quaternion.png").stat().st_size > 0
 
 
