@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from rpo.fmus.locations import fmu_dir
 from rpo.systems.campaign import CampaignError, CampaignOptions, read_table, rerun, run_campaign
 from rpo.systems.campaign.runner import READBACK
 
@@ -42,7 +43,9 @@ def test_local_cluster_campaign_gives_one_row_per_run(two_workers):
         assert r["reason"] == ("" if r["passed"] else r["reason"]) and r["command"].startswith("rpo run free_drift")
     assert 0 < sum(r["passed"] for r in rows) < 7  # the criterion separates the runs
     assert meta["metrics"] == ["final_range", "max_x"] and "dynamics.q_TH0[4]" in meta["dispersed"]
-    assert (out / "campaign.toml").read_text() == TINY.read_text() and len(list((out / "fmus").glob("*.fmu"))) == 4
+    assert (out / "campaign.toml").read_text() == TINY.read_text()
+    snapshot = sorted(p.name for p in (out / "fmus").glob("*.fmu"))
+    assert "RpoDynamics.fmu" in snapshot and snapshot == sorted(p.name for p in fmu_dir().glob("*.fmu"))
 
 
 def test_one_and_two_workers_give_the_same_table(two_workers, tmp_path):
