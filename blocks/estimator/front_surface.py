@@ -11,7 +11,8 @@ Done in three steps on dense surface samples drawn once
 1. back faces removed: the outward normal must face the camera,
    ``n . (X - c) < 0`` for the camera centre c;
 2. field of view: the point projects inside the image(s), in front of the rig;
-3. occlusion removed by exact ray tests (trimesh's embree intersector, built
+3. occlusion removed by exact ray tests (embree through
+   :class:`rpo.blocks.scene.raycast.FirstHit`, trimesh's arithmetic, built
    once): a sample is hidden if the ray from the camera hits the mesh
    before reaching it. Rays are cast only for a random batch of candidates
    (about twice the requested number), not for every sample.
