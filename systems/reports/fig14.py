@@ -17,6 +17,7 @@ import numpy as np
 
 from rpo.blocks.estimator.block import VisionEstimatorBlock
 from rpo.blocks.estimator.registration import register
+from rpo.blocks.estimator.image_quality import ImageQualityError
 from rpo.blocks.estimator.stereo import stereo_points
 from rpo.blocks.frames import dcm
 from rpo.systems.reports.common import block_params, figure, save_figure, vector
@@ -28,8 +29,12 @@ def overlay_points(block: VisionEstimatorBlock, left: str, right: str, q_TC0: np
     pipe, rig = block.pipeline, block.rig
     img_l, img_r = pipe.decode(left, right)
     surf = pipe.front.visible(q_TC0, r_CT_C0, rig, pipe.n_model_points, seed=pipe.seed)
-    st = stereo_points(img_l, img_r, rig, pipe.stereo, roi=surf.roi if pipe.use_roi else None)
-    out = {"image": img_l, "measured_uv": np.empty((0, 2)), "model_uv": np.empty((0, 2)), "ok": False}
+    out = {"image": img_l, "measured_uv": np.empty((0, 2)), "model_uv": np.empty((0, 2)), "ok": False, "why": ""}
+    try:
+        st = stereo_points(img_l, img_r, rig, pipe.stereo, roi=surf.roi if pipe.use_roi else None)
+    except ImageQualityError:  # the estimator refused this pair too (Sun or glare): draw the image alone
+        out["why"] = "refused: saturated"
+        return out
     if st.n_points == 0 or surf.n_points == 0:
         return out
     # as the estimator does: ICP, then again on the front surface at the first result
@@ -56,7 +61,7 @@ def fig14(structure, samples: np.ndarray, images: dict[float, tuple[str, str]], 
         ax.imshow(pts["image"], cmap="gray", vmin=0, vmax=255)
         ax.scatter(*pts["model_uv"].T, s=1, c="r", alpha=0.5, label="model (after ICP)")
         ax.scatter(*pts["measured_uv"].T, s=1, c="b", alpha=0.5, label="measured (stereo)")
-        ax.set_title(f"t = {t:.0f} s" + ("" if pts["ok"] else " (ICP failed)"), fontsize=9)
+        ax.set_title(f"t = {t:.0f} s" + ("" if pts["ok"] else f" ({pts['why'] or 'ICP failed'})"), fontsize=9)
         ax.set_xticks([]), ax.set_yticks([])
     axes[0][0].legend(loc="lower left", fontsize=7, markerscale=6)
     fig.suptitle(title, fontsize=10)
