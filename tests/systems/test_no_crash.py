@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import textwrap
@@ -126,8 +127,9 @@ SIGINT_CHILD = textwrap.dedent('''
 
 def test_ctrl_c_during_start_up_is_an_interruption_not_an_fmu_error(shipped, tmp_path):
     shipped("free_drift")
+    # SIGINT at its default in the child even when this suite runs as a background job (inherited SIG_IGN)
     proc = subprocess.run([sys.executable, "-c", SIGINT_CHILD, str(tmp_path)], capture_output=True, text=True,
-                          timeout=300)
+                          timeout=300, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     # held over the call and raised by the master: not "fmi2Instantiate returned error: ... unknown error"
     assert proc.stdout.strip() == "interrupted:", proc.stdout + proc.stderr
 

@@ -48,7 +48,17 @@ def free_drift_ssp(shipped, tmp_path_factory):
     return rpo.export("free_drift", tmp_path_factory.mktemp("ssp") / "free_drift.ssp")
 
 
+def default_sigint() -> None:
+    """In the child: Ctrl-C as an interactive shell delivers it.
+
+    A suite started as a background job inherits SIGINT ignored, and a Python
+    started with SIGINT ignored never installs its KeyboardInterrupt handler.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start(system, out: Path, *extra, **popen):
+    popen.setdefault("preexec_fn", default_sigint)
     return subprocess.Popen([sys.executable, "-m", "rpo.systems.cli", "run", str(system), "--stop-time", LONG,
                              "--out", str(out), "--no-progress", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
