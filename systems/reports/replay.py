@@ -77,7 +77,10 @@ def replay_report(structure, result, out_dir: Path, observers=()) -> dict:
             **image_rows(s), **timing_rows(result)}
     summary = write_summary(out_dir, f"estimator on recorded images ({structure.name})", rows)["values"]
     if e["judged"].any():  # the shared figure reads the truth under the plant's names
-        truth = recfunctions.rename_fields(s, _TRUTH)
+        # only the judged samples: between captures the index's truth is held while the estimate
+        # moves with the target, and that difference (a sawtooth of |omega| x age) is no error
+        truth = recfunctions.rename_fields(s[e["judged"]], _TRUTH)
         estimate_vs_truth(truth, Path(out_dir) / "estimate_vs_truth.png",
-                          "Estimator on recorded images: estimate minus the index's truth")
+                          "Estimator on recorded images: estimate minus the index's truth, "
+                          "after each fused image")
     return summary
