@@ -20,6 +20,15 @@ targets:
   raw ICP pose, so the estimate right after the fusion stands in for it; at
   initialisation the two are the same pose, while tracking a fit that far off
   would fail the NIS gate unless the filter were wrong too.
+
+Both are judged at the estimator's own communication points only
+(:func:`estimator_instants`). A slave stepped over ``[t, t + h]`` publishes its
+state at ``t + h`` as soon as it has stepped, so the rows recorded inside the
+step (every base step) hold an estimate of ``t + h`` against the truth at an
+earlier time. At the envelope's 10 deg/s tumble and the 0.5 s estimator step
+that lead alone reads as up to 4 deg of "error" that no estimator could
+remove, and it turned 185 of 188 runs that ended within the bounds into
+failures.
 """
 
 from __future__ import annotations
@@ -32,8 +41,8 @@ from rpo.blocks.frames import angle_between
 from rpo.blocks.scene.rig import R_LOS_C
 from rpo.systems.reports.common import CONDITION_KEYS, SUMMARY_UNITS, vector
 
-__all__ = ["ENVELOPE", "CONDITIONS", "EnvelopeTargets", "estimator_prior", "release_indices",
-           "conditions", "outcome", "envelope_rows"]
+__all__ = ["ENVELOPE", "CONDITIONS", "EnvelopeTargets", "estimator_prior", "estimator_instants",
+           "release_indices", "conditions", "outcome", "envelope_rows"]
 
 #: Summary keys of the conditions (plotted as inputs by the campaign report), with units.
 CONDITIONS = {k: SUMMARY_UNITS[k] for k in CONDITION_KEYS}
@@ -101,6 +110,26 @@ def estimator_prior(structure) -> tuple[np.ndarray, np.ndarray, int]:
     return r, q, int(value("min_points"))
 
 
+def estimator_instants(t: np.ndarray, step: float) -> np.ndarray:
+    """Rows at which the estimator's output is the estimate of the row's time.
+
+    Parameters
+    ----------
+    t : (N,) ndarray
+        Recorded times [s], from the run's start.
+    step : float
+        The estimator's communication step [s].
+
+    Returns
+    -------
+    (N,) bool ndarray
+        True at ``t0 + k * step`` (to 1e-6 of a step), where the estimator has
+        published the state at that very time and not yet stepped on.
+    """
+    k = (t - t[0]) / step
+    return np.abs(k - np.round(k)) < 1e-6
+
+
 def release_indices(s: np.ndarray) -> np.ndarray:
     """Sample indices at which a processed image's measurement appeared.
 
@@ -138,7 +167,7 @@ def conditions(s: np.ndarray, r_CT_C0: np.ndarray, q_TC0: np.ndarray) -> dict[st
 
 
 def outcome(s: np.ndarray, att_deg: np.ndarray, pos_m: np.ndarray, min_points: int,
-            targets: EnvelopeTargets = EnvelopeTargets()) -> dict[str, float]:
+            targets: EnvelopeTargets = EnvelopeTargets(), instants: np.ndarray | None = None) -> dict[str, float]:
     """Usable images, convergence and false-reliable measurements of a run.
 
     Parameters
@@ -152,6 +181,10 @@ def outcome(s: np.ndarray, att_deg: np.ndarray, pos_m: np.ndarray, min_points: i
         Points that make an image usable.
     targets : EnvelopeTargets
         The thresholds.
+    instants : (N,) bool ndarray, optional
+        The rows that are judged (:func:`estimator_instants`); a reliable
+        measurement is judged at the first of them at or after its release.
+        Default: every row.
 
     Returns
     -------
@@ -160,22 +193,27 @@ def outcome(s: np.ndarray, att_deg: np.ndarray, pos_m: np.ndarray, min_points: i
         ``convergence_time`` NaN when there is none).
     """
     t, new = s["time"], release_indices(s)
+    judged = np.flatnonzero(np.ones(t.size, bool) if instants is None else instants)
     usable = new[s["estimator.n_points"][new] >= min_points]
     reliable = new[s["estimator.meas_reliable"][new] > 0.5]
+    # each reliable measurement at the first judged row at or after its release (none after: dropped)
+    at = np.searchsorted(judged, reliable)
+    reliable_at = judged[at[at < judged.size]]
+    last = judged[-1]
     out = {"usable_images": float(usable.size), "first_usable_time": math.nan, "converged": 0.0,
            "convergence_time": math.nan,
-           "false_reliable": float(np.sum(att_deg[reliable] > targets.false_reliable_deg)),
-           "attitude_error_final": float(att_deg[-1]), "position_error_final": float(pos_m[-1])}
+           "false_reliable": float(np.sum(att_deg[reliable_at] > targets.false_reliable_deg)),
+           "attitude_error_final": float(att_deg[last]), "position_error_final": float(pos_m[last])}
     if usable.size == 0:
         return out
     t_u = float(t[usable[0]])
     within = (s["estimator.est_valid"] > 0.5) & (att_deg <= targets.attitude_deg) & (pos_m <= targets.position_m)
-    outside = np.flatnonzero(~within)
-    # t_c: the first sample after the last one outside the bounds (none: the end is outside)
-    first_in = outside[-1] + 1 if outside.size else 0
+    outside = judged[~within[judged]]
+    # t_c: the first judged sample after the last one outside the bounds (none: the end is outside)
+    after = judged[judged > outside[-1]] if outside.size else judged
     out["first_usable_time"] = t_u
-    if first_in < t.size:
-        t_c = max(float(t[first_in]), t_u)
+    if after.size:
+        t_c = max(float(t[after[0]]), t_u)
         if t_c - t_u <= targets.window_s + 1e-9:
             out.update(converged=1.0, convergence_time=t_c - t_u)
     return out
@@ -213,7 +251,9 @@ def envelope_rows(structure, s: np.ndarray, att_deg: np.ndarray, pos_m: np.ndarr
     if missing:  # a run recorded with --output-variables: the other rows still get written
         return {}
     r0, q0, min_points = estimator_prior(structure)
-    values = {**conditions(s, r0, q0), **outcome(s, att_deg, pos_m, min_points)}
+    est = structure.component("estimator")
+    instants = estimator_instants(s["time"], est.step or structure.base_step)
+    values = {**conditions(s, r0, q0), **outcome(s, att_deg, pos_m, min_points, instants=instants)}
     n_img = int(s["estimator.images_processed"][-1])
     spent = (step_time or {}).get("estimator")
     values["estimator_time_per_image"] = spent / n_img if spent is not None and n_img else math.nan

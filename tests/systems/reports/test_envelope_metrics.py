@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from rpo.systems.reports.envelope import EnvelopeTargets, conditions, outcome, release_indices
+from rpo.systems.reports.envelope import EnvelopeTargets, conditions, estimator_instants, outcome, release_indices
 
 DT, T_END, PERIOD = 0.5, 100.0, 5.0  # control step, run length, image period [s]
 
@@ -100,3 +100,35 @@ def test_conditions_against_known_geometry():
     assert c["sun_boresight_angle"] == pytest.approx(45.0)  # boresight -Y_C, Sun in the -Y/+Z plane
     assert c["initial_range"] == pytest.approx(30.0)
     assert c["tumble_rate"] == pytest.approx(5.0)  # |(3, 0, 4)| deg/s
+
+
+def test_estimator_instants_are_the_multiples_of_its_step():
+    t = np.round(np.arange(0.0, 2.05, 0.1), 10)
+    np.testing.assert_array_equal(t[estimator_instants(t, 0.5)], [0.0, 0.5, 1.0, 1.5, 2.0])
+    np.testing.assert_array_equal(t[estimator_instants(t + 3.0, 0.5)] , [0.0, 0.5, 1.0, 1.5, 2.0])  # from t0
+
+
+def _leading_estimate(t, step=0.5, rate_deg=10.0):
+    """Attitude error of an exact estimator stepped every ``step``: it publishes x(t + h) from t on."""
+    k = (t - t[0]) / step
+    lead = (np.ceil(k - 1e-6) - k) * step  # 0 at its own instants, up to 0.4 s inside its step
+    return rate_deg * lead
+
+
+def test_a_step_ahead_estimate_is_judged_at_the_estimators_own_instants():
+    t = np.round(np.arange(0.0, 100.05, 0.1), 10)
+    s = np.zeros(t.size, dtype=[(n, float) for n in ("time", "estimator.images_processed", "estimator.n_points",
+                                                     "estimator.meas_reliable", "estimator.est_valid")])
+    s["time"], s["estimator.est_valid"], s["estimator.meas_reliable"] = t, 1.0, 1.0
+    k = np.floor(t / PERIOD + 1e-9).astype(int)
+    s["estimator.images_processed"] = np.where(t > 0, np.ceil(t / PERIOD - 1e-9), 0) + 1  # released a row late
+    s["estimator.n_points"] = 500
+    att = 0.5 + _leading_estimate(t)  # 0.5 deg at the instants, up to 4.5 deg in between (10 deg/s tumble)
+    att[(k == 3) & (t > 15.0)] += 1.0  # image 3's measurement: 1.5 deg at its instant 15.5 s, 5.5 deg at 15.1 s
+    pos = np.full(t.size, 0.05)
+    every_row = outcome(s, att, pos, min_points=100)
+    assert every_row["converged"] == 0.0  # the lead alone exceeds 2 deg at 0.1 s into each step
+    judged = outcome(s, att, pos, min_points=100, instants=estimator_instants(t, 0.5))
+    assert judged["converged"] == 1.0 and judged["convergence_time"] == 0.0
+    assert judged["false_reliable"] == 0.0 and every_row["false_reliable"] > 0.0
+    assert judged["attitude_error_final"] == pytest.approx(0.5)
