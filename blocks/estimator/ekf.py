@@ -29,9 +29,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 from scipy.spatial.transform import Rotation
 
+from rpo.blocks.estimator._filterpy import KalmanFilter  # filterpy's, without scipy.stats (start-up)
 from rpo.blocks.estimator.attitude_propagation import AttitudeModel
 from rpo.blocks.estimator.models import cw_discrete, omega_HI_H
 from rpo.blocks.frames import canonical, compose, inverse, skew

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from scipy.stats import chi2
+from scipy.special import gammaincinv  # chi2.ppf's own formula: scipy.stats costs ~0.4 s of start-up
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ class ReliabilityConfig:
 
 def gate_threshold(probability: float, dof: int = 3) -> float:
     """Chi-square NIS threshold holding ``probability`` of a consistent filter's NIS."""
-    return float(chi2.ppf(probability, dof))
+    return float(2.0 * gammaincinv(dof / 2.0, probability))  # = scipy.stats.chi2.ppf, bit for bit
 
 
 @dataclass(frozen=True)

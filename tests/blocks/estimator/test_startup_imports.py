@@ -1,0 +1,53 @@
+"""The estimator imports without scipy.stats (start-up, issue 13), with the same numbers."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from rpo.blocks.estimator.reliability import gate_threshold
+
+
+def _modules_after(code: str) -> set[str]:
+    out = subprocess.run([sys.executable, "-c", code + "\nimport sys; print(' '.join(sys.modules))"],
+                         capture_output=True, text=True, check=True, timeout=120)
+    return set(out.stdout.split())
+
+
+def test_estimator_block_imports_without_scipy_stats():
+    mods = _modules_after("import rpo.blocks.estimator.block")
+    assert "filterpy.kalman" in mods  # filterpy's filters are still the ones used
+    assert "scipy.stats" not in mods
+    assert "filterpy.stats" not in mods
+
+
+def test_filterpy_stats_is_the_real_module_afterwards():
+    # the placeholder left sys.modules: a later import loads filterpy's own module
+    mods = _modules_after("import rpo.blocks.estimator.ekf\nimport filterpy.stats\n"
+                          "assert hasattr(filterpy.stats, 'multivariate_gaussian'), filterpy.stats")
+    assert "scipy.stats" in mods
+
+
+def test_kalman_filter_log_likelihood_is_filterpys():
+    from filterpy.stats import logpdf
+
+    from rpo.blocks.estimator._filterpy import KalmanFilter
+
+    kf = KalmanFilter(dim_x=2, dim_z=1)
+    kf.F, kf.H, kf.R = np.array([[1.0, 1.0], [0.0, 1.0]]), np.array([[1.0, 0.0]]), np.array([[0.5]])
+    kf.predict()
+    kf.update(np.array([0.3]))
+    # read through the deferred logpdf; compared with filterpy.stats' own
+    assert kf.log_likelihood == logpdf(x=kf.y, cov=kf.S)
+    assert kf.log_likelihood == pytest.approx(-0.5 * (np.log(2 * np.pi * 3.5) + 0.09 / 3.5))  # S = F P F' + Q + R = 3 + 0.5
+
+
+@pytest.mark.parametrize("dof", [1, 2, 3, 6])
+def test_gate_threshold_is_chi2_ppf_bit_for_bit(dof):
+    p = np.r_[0.5, 0.9, 0.95, 0.99, 0.999, 0.9999, np.random.default_rng(dof).uniform(1e-6, 1 - 1e-9, 500)]
+    got = np.array([gate_threshold(float(x), dof) for x in p])
+    np.testing.assert_array_equal(got, chi2.ppf(p, dof))
