@@ -5,7 +5,7 @@ stereo pair costs 6-12 s of JIT compilation with a cold cache on an idle
 machine, 0.3-0.6 s with a warm one. numba keys its cache on
 the source file's path and time stamp, and an FMU's sources live in a fresh
 temporary folder on every run, so a plain ``cache=True`` is always cold there.
-Hence: :mod:`rpo.renderer.kernels` is copied (once per content hash) to
+Hence: :mod:`rpo.renderer.kernels` (and :mod:`rpo.renderer.raster_kernels`) is copied (once per content hash) to
 ``$RPO_CACHE_DIR`` (default ``~/.cache/rpo-cosim``) ``/kernels/`` and imported
 from that stable path, with ``NUMBA_CACHE_DIR`` pointing at
 ``$RPO_CACHE_DIR/numba`` unless the user set it. ``OMP_WAIT_POLICY=PASSIVE``
@@ -23,7 +23,8 @@ from pathlib import Path
 from types import ModuleType
 
 _KERNELS_SRC = Path(__file__).with_name("kernels.py")
-_loaded: ModuleType | None = None
+_RASTER_SRC = Path(__file__).with_name("raster_kernels.py")
+_loaded: dict[Path, ModuleType] = {}
 
 
 def cache_dir() -> Path:
@@ -46,17 +47,26 @@ def _configure_numba() -> None:
 
 
 def kernels() -> ModuleType:
-    """The compiled kernel module (imported once per process)."""
-    global _loaded
-    if _loaded is not None:
-        return _loaded
+    """The compiled shading kernel module (imported once per process)."""
+    return _load(_KERNELS_SRC, "rpo_renderer_kernels")
+
+
+def raster_kernels() -> ModuleType:
+    """The compiled rasteriser module (imported once per process)."""
+    return _load(_RASTER_SRC, "rpo_renderer_raster_kernels")
+
+
+def _load(source: Path, prefix: str) -> ModuleType:
+    """Import ``source`` from its copy in the user cache (named by content hash)."""
+    if source in _loaded:
+        return _loaded[source]
     _configure_numba()
-    src = _KERNELS_SRC.read_bytes()
+    src = source.read_bytes()
     digest = hashlib.sha256(src).hexdigest()[:16]
-    name = f"rpo_renderer_kernels_{digest}"
+    name = f"{prefix}_{digest}"
     if name in sys.modules:  # another FMU in this interpreter loaded the same kernels
-        _loaded = sys.modules[name]
-        return _loaded
+        _loaded[source] = sys.modules[name]
+        return _loaded[source]
     folder = cache_dir() / "kernels"
     target = folder / f"{name}.py"
     try:
@@ -68,10 +78,10 @@ def kernels() -> ModuleType:
                 fh.write(src)
             os.replace(tmp, target)
     except OSError:
-        target = _KERNELS_SRC  # read-only home: fall back (cache may then be cold)
+        target = source  # read-only home: fall back (cache may then be cold)
     spec = importlib.util.spec_from_file_location(name, target)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
-    _loaded = module
+    _loaded[source] = module
     return module

@@ -1,7 +1,7 @@
-"""numba kernels of the renderer: rasteriser, G-buffer and shadow lookup, shading, noise.
+"""numba kernels of the renderer: G-buffer and shadow lookup, shading, noise, sensor.
 
-Self-contained on purpose (imports only ``math``, ``numpy`` and ``numba``):
-:mod:`rpo.renderer._jit` copies this file to a stable path in the user cache and
+The rasteriser is in :mod:`rpo.renderer.raster_kernels`. Self-contained on
+purpose (imports only ``math``, ``numpy`` and ``numba``): :mod:`rpo.renderer._jit` copies this file to a stable path in the user cache and
 imports it from there, so numba's on-disk cache survives FMU extraction to a
 fresh temporary folder on every run (numba keys its cache on the source path).
 
@@ -34,7 +34,7 @@ def _mix(x):
 
 @njit(cache=True, inline="always")
 def _uniform(h):
-    return float(h >> np.uint64(11)) * _INV53
+    return float(np.int64(h >> np.uint64(11))) * _INV53  # same value; signed converts faster
 
 
 @njit(cache=True, inline="always")
@@ -103,6 +103,40 @@ def fbm(x, y, z, freq, octaves, salt):
     return val, gx, gy, gz
 
 
+@njit(parallel=True, cache=True)
+def _bake(charts, steps, mats, table, octaves, out):
+    """:func:`fbm` at every texel of ``charts`` (:mod:`rpo.renderer.texture`) into ``out`` (N, 4).
+
+    ``steps`` (C, 6): the chart's two texel steps in {T} [m]; ``mats`` (C,) its material.
+    """
+    offsets = charts[:, 11].copy()
+    for i in prange(out.shape[0]):
+        ch = np.searchsorted(offsets, float(i), side="right") - 1
+        nu, k, m = int(charts[ch, 9]), i - int(charts[ch, 11]), mats[ch]
+        u, v = float(k % nu), float(k // nu)
+        x = charts[ch, 0] + u * steps[ch, 0] + v * steps[ch, 3]
+        y = charts[ch, 1] + u * steps[ch, 1] + v * steps[ch, 4]
+        z = charts[ch, 2] + u * steps[ch, 2] + v * steps[ch, 5]
+        a, g0, g1, g2 = fbm(x, y, z, table[m, 5], octaves, np.uint64(m * 16 + 1))
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = a, g0, g1, g2
+
+
+@njit(cache=True, inline="always")
+def _texel(p0, p1, p2, ch, texels):
+    """The baked fBm (:mod:`rpo.renderer.texture`) at a point: bilinear over chart row ``ch``."""
+    d0, d1, d2 = p0 - ch[0], p1 - ch[1], p2 - ch[2]
+    s, t = d0 * ch[3] + d1 * ch[4] + d2 * ch[5], d0 * ch[6] + d1 * ch[7] + d2 * ch[8]
+    nu, nv = int(ch[9]), int(ch[10])
+    i, j = min(max(int(math.floor(s)), 0), nu - 2), min(max(int(math.floor(t)), 0), nv - 2)
+    fs, ft = min(max(s - i, 0.0), 1.0), min(max(t - j, 0.0), 1.0)
+    k = int(ch[11]) + j * nu + i
+    w00, w10, w01, w11 = (1.0 - fs) * (1.0 - ft), fs * (1.0 - ft), (1.0 - fs) * ft, fs * ft
+    return (w00 * texels[k, 0] + w10 * texels[k + 1, 0] + w01 * texels[k + nu, 0] + w11 * texels[k + nu + 1, 0],
+            w00 * texels[k, 1] + w10 * texels[k + 1, 1] + w01 * texels[k + nu, 1] + w11 * texels[k + nu + 1, 1],
+            w00 * texels[k, 2] + w10 * texels[k + 1, 2] + w01 * texels[k + nu, 2] + w11 * texels[k + nu + 1, 2],
+            w00 * texels[k, 3] + w10 * texels[k + 1, 3] + w01 * texels[k + nu, 3] + w11 * texels[k + nu + 1, 3])
+
+
 #: Solar-cell grid: cell pitch [1/m] (0.25 m cells) and bright-gap fraction of a pitch.
 _GRID_FREQ = 4.0
 _GRID_GAP = 0.08
@@ -167,87 +201,6 @@ _CHUNK = 8
 
 
 @njit(cache=True, inline="always")
-def _span(lo, hi, a, b, sgn, tol):
-    # Narrow [lo, hi] to the columns px where sgn * (a - b px) >= 0, widened by 2 px so
-    # that every column the exact per-pixel test accepts stays in (tol bounds its round-off).
-    if abs(b) <= tol:
-        return lo, hi
-    x = a / b
-    if sgn * b > 0.0:  # px <= x
-        return (lo, hi) if x >= hi else (lo, lo - 1) if x < lo - 3 else (lo, min(hi, int(math.floor(x)) + 2))
-    return (lo, hi) if x <= lo else (hi + 1, hi) if x > hi + 3 else (max(lo, int(math.ceil(x)) - 2), hi)
-
-
-@njit(cache=True)
-def _raster_face(f, sx, sy, q, faces, qbuf, fbuf, r0, r1, shadow):
-    """Draw face ``f`` into rows ``r0..r1-1`` (the per-pixel test and ``q`` of a plain bbox scan)."""
-    W = qbuf.shape[1]
-    i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
-    x0, y0, x1, y1, x2, y2 = sx[i0], sy[i0], sx[i1], sy[i1], sx[i2], sy[i2]
-    ymin, ymax = max(r0, int(math.ceil(min(y0, y1, y2)))), min(r1 - 1, int(math.floor(max(y0, y1, y2))))
-    xmin, xmax = max(0, int(math.ceil(min(x0, x1, x2)))), min(W - 1, int(math.floor(max(x0, x1, x2))))
-    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-    if ymin > ymax or xmin > xmax or abs(area) < 1e-12:
-        return
-    inv = 1.0 / area
-    sgn = 1.0 if area > 0.0 else -1.0
-    q0, q1, q2 = q[i0], q[i1], q[i2]
-    # round-off of an edge function: a few ulps of the largest product of coordinates
-    big = max(abs(x0), abs(x1), abs(x2), abs(y0), abs(y1), abs(y2), float(W), float(qbuf.shape[0]))
-    tol = 1e-10 * big * big
-    for yy in range(ymin, ymax + 1):
-        py = float(yy)
-        # each edge function is linear in px: a - b px; keep the columns inside all three
-        lo, hi = _span(xmin, xmax, x1 * (y2 - py) - x2 * (y1 - py), y2 - y1, sgn, tol)
-        lo, hi = _span(lo, hi, x2 * (y0 - py) - x0 * (y2 - py), y0 - y2, sgn, tol)
-        lo, hi = _span(lo, hi, x0 * (y1 - py) - x1 * (y0 - py), y1 - y0, sgn, tol)
-        for xx in range(lo, hi + 1):
-            px = float(xx)
-            w0 = ((x1 - px) * (y2 - py) - (x2 - px) * (y1 - py)) * inv
-            w1 = ((x2 - px) * (y0 - py) - (x0 - px) * (y2 - py)) * inv
-            w2 = 1.0 - w0 - w1
-            if w0 >= 0.0 and w1 >= 0.0 and w2 >= 0.0:
-                qq = w0 * q0 + w1 * q1 + w2 * q2
-                if qq > qbuf[yy, xx]:
-                    if shadow:
-                        qbuf[yy, xx] = np.float32(qq)
-                    else:
-                        qbuf[yy, xx] = qq
-                        fbuf[yy, xx] = f
-
-
-@njit(parallel=True, cache=True)
-def _rasterise(sx, sy, q, ok, faces, qbuf, fbuf, n_bands, clear, rows, shadow):
-    """Z-buffer rasteriser: keep the largest interpolated ``q`` per pixel.
-
-    ``sx``, ``sy`` (V,): vertex positions in pixels (column, row), pixel
-    ``[r, c]`` sampled at ``(c, r)``; ``q`` (V,): linear in screen space,
-    larger = nearer (``1/z``, or height toward the sun for the shadow map);
-    ``ok`` (F,) bool: faces to draw; ``faces`` (F, 3) int32. ``qbuf`` (H, W)
-    float64 (``-inf``) and ``fbuf`` (H, W) int32 face index (``-1``) where
-    nothing is drawn, in/out. ``n_bands`` row bands in parallel (one thread
-    each: no write races) over the rows ``rows`` (2,) that hold every face to
-    draw, after clearing the rows and columns ``clear`` (r0, r1, c0, c1),
-    half-open: where the previous call drew, the rest being clear already.
-    ``shadow``: a shadow map, heights rounded to float32 (plenty there) in the
-    float64 ``qbuf`` and no face indices (``fbuf`` untouched), so that one
-    compiled signature serves both uses.
-    """
-    F = faces.shape[0]
-    lo, hi = min(clear[0], rows[0]), max(clear[1], rows[1])
-    for band in prange(n_bands):  # one parallel loop: each parfor costs ~1 s of cold compilation
-        r0, r1 = lo + band * (hi - lo) // n_bands, lo + (band + 1) * (hi - lo) // n_bands
-        for r in range(max(r0, clear[0]), min(r1, clear[1])):
-            for c in range(clear[2], clear[3]):
-                qbuf[r, c] = -np.inf
-                if not shadow:
-                    fbuf[r, c] = -1
-        for f in range(F):
-            if ok[f]:
-                _raster_face(f, sx, sy, q, faces, qbuf, fbuf, r0, r1, shadow)
-
-
-@njit(cache=True, inline="always")
 def _pixel_point_T(r, c, z, R_Tcam, o_T, fx, fy, cx, cy):
     """Point in {T} seen at pixel (row r, column c) at depth z (pinhole back-projection)."""
     xc, yc = (c - cx) * z / fx, (r - cy) * z / fy
@@ -294,14 +247,15 @@ def _gbuffer(qbuf, fsrc, R_Tcam, o_T, intr, smap, L_T, s_par, depth, fbuf, lit):
 
 
 @njit(parallel=True, cache=True, fastmath=True)
-def _shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, sun_T, ambient, out):
+def _shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, tex, sun_T, ambient, out):
     """Relative radiance per pixel (MLI look), fixed-to-surface texture in {T}.
 
     Diffuse (albedo mottled by fBm of the {T} point) under sun and a uniform
     weak Earth-albedo term, plus a Phong lobe on a wrinkled normal (gradient
     of fBm), both in {T}; ``lit`` gates the sun terms (self-shadowing).
-    ``table`` rows are :data:`rpo.renderer.materials.TABLE`. ``out`` (H, W)
-    float32, 0 on the background.
+    ``table`` rows are :data:`rpo.renderer.materials.TABLE`; ``tex`` =
+    (face_chart, charts, texels) of :func:`rpo.renderer.texture.bake` (faces
+    of chart -1: fBm per pixel). ``out`` (H, W) float32, 0 on the background.
     """
     H, W = depth.shape
     fx, fy, cx, cy = intr[0], intr[1], intr[2], intr[3]
@@ -325,7 +279,11 @@ def _shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, sun_T, 
                                                        table[m, 3], table[m, 4], table[m, 5])
             # wrinkles: tilt the normal by the tangential part of an fBm gradient
             # one fBm serves both: its gradient wrinkles the normal, its value mottles the albedo
-            a, g0, g1, g2 = fbm(p0, p1, p2, freq, 3, np.uint64(m * 16 + 1))
+            ch = tex[0][f]
+            if ch >= 0:
+                a, g0, g1, g2 = _texel(p0, p1, p2, tex[1][ch], tex[2])
+            else:
+                a, g0, g1, g2 = fbm(p0, p1, p2, freq, 3, np.uint64(m * 16 + 1))
             gn = g0 * n0 + g1 * n1 + g2 * n2
             m0 = n0 - wrinkle * (g0 - gn * n0)
             m1 = n1 - wrinkle * (g1 - gn * n1)
@@ -393,7 +351,7 @@ def _expose(radiance, gain, sigma, seed, frame, cam, img):
             img[r, c] = np.uint8(min(max(x, 0.0), 255.0))
 
 
-rasterise = _chunked(_rasterise, 1)  # one band per chunk
+bake = _chunked(_bake, 4096)
 gbuffer = _chunked(_gbuffer, _CHUNK)
 shade = _chunked(_shade, _CHUNK)
 expose = _chunked(_expose, _CHUNK)

@@ -13,7 +13,7 @@ import numpy as np
 
 from rpo.blocks.scene.rig import StereoRig
 from rpo.blocks.scene.target import TargetModel
-from rpo.renderer._jit import kernels
+from rpo.renderer._jit import kernels, raster_kernels
 from rpo.renderer.lighting import Lighting, light_axes
 
 #: Triangles with a vertex closer than this to a camera plane are not drawn [m]
@@ -51,7 +51,7 @@ class _ZBuffer:
         self._drawn = np.zeros(4, np.int64)  # rows r0:r1, columns c0:c1 drawn last (none yet)
 
     def draw(self, k, sx: np.ndarray, sy: np.ndarray, q: np.ndarray, ok: np.ndarray, faces: np.ndarray) -> None:
-        """Rasterise the faces ``ok`` (see ``kernels.rasterise``) into a cleared buffer."""
+        """Rasterise the faces ``ok`` (see ``raster_kernels.rasterise``) into a cleared buffer."""
         used = faces[ok]
         rect = _rect(sx[used].ravel(), sy[used].ravel(), self.q.shape)
         k.rasterise(sx, sy, q, ok, faces, self.q, self.f, _bands(), self._drawn, rect[:2].copy(), self.shadow)
@@ -69,7 +69,7 @@ class RasterBackend:
     """
 
     def __init__(self, target: TargetModel, rig: StereoRig, lighting: Lighting):
-        self.k = kernels()
+        self.k, self.rk = kernels(), raster_kernels()
         self.target, self.rig, self.lighting = target, rig, lighting
         self._view = _ZBuffer((rig.height, rig.width), shadow=False)
         n = lighting.shadow_map
@@ -86,7 +86,7 @@ class RasterBackend:
         p = self.target.vertices @ self.L_T.T
         sx, sy = (p[:, 0] + rad) * tpm - 0.5, (p[:, 1] + rad) * tpm - 0.5
         # contiguous, as in view(): the same argument types compile the rasteriser once
-        self._shadow.draw(self.k, sx, sy, np.ascontiguousarray(p[:, 2]), self._all, self.target.faces)
+        self._shadow.draw(self.rk, sx, sy, np.ascontiguousarray(p[:, 2]), self._all, self.target.faces)
         self._s_par = np.array([rad, tpm, self.lighting.shadow_bias])
 
     def view(self, R_camT: np.ndarray, t_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -107,7 +107,7 @@ class RasterBackend:
         zs = np.where(z > Z_NEAR, z, 1.0)
         sx, sy = rig.fx * p[:, 0] / zs + rig.cx, rig.fy * p[:, 1] / zs + rig.cy
         ok = (z > Z_NEAR)[self.target.faces].all(axis=1)
-        self._view.draw(self.k, sx, sy, 1.0 / zs, ok, self.target.faces)
+        self._view.draw(self.rk, sx, sy, 1.0 / zs, ok, self.target.faces)
         shape = self._view.q.shape
         depth, fbuf, lit = np.empty(shape), np.empty(shape, np.int32), np.empty(shape, np.float32)
         R_Tcam = np.ascontiguousarray(R_camT.T)

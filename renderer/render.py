@@ -21,6 +21,7 @@ from rpo.renderer._jit import kernels
 from rpo.renderer.glare import add_sun, pixel_rays
 from rpo.renderer.lighting import Lighting, Sensor, metered_exposure, sun_in_T
 from rpo.renderer.materials import TABLE
+from rpo.renderer.texture import cached_bake
 
 BACKENDS = ("raster", "rays")
 
@@ -97,6 +98,9 @@ class Renderer:
             from rpo.renderer.rays import RayBackend
             self.backend = RayBackend(self.target, rig, lighting)
         self._intr = np.array([rig.fx, rig.fy, rig.cx, rig.cy])
+        t = self.target
+        baked = cached_bake(t.vertices, t.faces, t.face_normals, t.face_material, TABLE)  # the fBm, once per target
+        self._tex = (baked.face_chart, baked.charts, baked.texels)
         self._rad = np.empty((rig.height, rig.width), np.float32)
         self._rays = None  # pixel rays for the Sun's glare, made on first need
         self.exposure: float | None = None  # exposure of the last picture (auto-exposure state)
@@ -142,18 +146,19 @@ class Renderer:
             depth, fbuf, lit = self.backend.view(R, t)
             if eclipse:
                 lit = np.zeros_like(lit)
-            img = np.empty(depth.shape, np.uint8)
+            img, mask = np.empty(depth.shape, np.uint8), fbuf >= 0
             R_Tcam = np.ascontiguousarray(R.T)
-            self.k.shade(np.where(fbuf >= 0, depth, 0.0), fbuf, lit, R_Tcam, -R_Tcam @ t, self._intr,
-                         self.target.face_normals, self.target.face_material, TABLE, sun_T,
+            # shade reads depth only where fbuf >= 0 (the background's inf is never read)
+            self.k.shade(depth, fbuf, lit, R_Tcam, -R_Tcam @ t, self._intr,
+                         self.target.face_normals, self.target.face_material, TABLE, self._tex, sun_T,
                          self.lighting.earth_albedo, self._rad)
             s = self.sensor
             if cam == 0:  # metered on the left picture, before the Sun is added; both cameras share it
-                self.exposure = metered_exposure(self._rad, fbuf >= 0, s, self.exposure)
+                self.exposure = metered_exposure(self._rad, mask, s, self.exposure)
             if sun_K is not None:
-                sun_seen |= self._add_sun(fbuf >= 0, sun_K)
+                sun_seen |= self._add_sun(mask, sun_K)
             self.k.expose(self._rad, 255.0 * self.exposure, s.read_noise, int(s.seed), int(frame), cam, img)
-            out.append((img, depth, fbuf >= 0))
+            out.append((img, depth, mask))
         (left, depth, mask), (right, _, mask_r) = out
         return StereoFrame(left, right, depth, mask, mask_r, self.exposure, sun_seen)
 
