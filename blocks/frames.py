@@ -60,6 +60,21 @@ def angle_between(q1: np.ndarray, q2: np.ndarray) -> float:
     return float((Rotation.from_quat(q1).inv() * Rotation.from_quat(q2)).magnitude())
 
 
+def angles_between(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Rotation angles [rad] of ``q1[k]^-1 q2[k]`` over ``(N, 4)`` arrays, NaN where ``|q1[k]| < 0.5``.
+
+    The vector form of :func:`angle_between` for recorded series: one scipy
+    call instead of two ``Rotation`` objects a row. A quaternion of norm < 0.5
+    is an estimator output not yet set (zeros), not an attitude.
+    """
+    q1, q2 = np.atleast_2d(np.asarray(q1, float)), np.atleast_2d(np.asarray(q2, float))
+    out = np.full(q1.shape[0], np.nan)
+    ok = np.linalg.norm(q1, axis=1) >= 0.5
+    if ok.any():
+        out[ok] = (Rotation.from_quat(q1[ok]).inv() * Rotation.from_quat(q2[ok])).magnitude()
+    return out
+
+
 def quat_rate(q_AB: np.ndarray, omega_BA_A: np.ndarray) -> np.ndarray:
     """Time derivative of ``q_AB`` for body {A} turning at ``omega_BA_A``.
 

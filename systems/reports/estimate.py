@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rpo.blocks.frames import angle_between
+from rpo.blocks.frames import angles_between
 from rpo.systems.reports.common import figure, save_figure, vector
 
 AXES_C = ("X_C", "Y_C", "Z_C")
@@ -38,8 +38,7 @@ def estimation_errors(s: np.ndarray) -> dict[str, np.ndarray]:
     """
     pos_C = vector(s, "estimator.r_CT_C_est") - vector(s, "dynamics.r_CT_C")
     q_est, q_true = vector(s, "estimator.q_TC_est", 4), vector(s, "dynamics.q_TC", 4)
-    att = np.array([np.degrees(angle_between(a, b)) if np.linalg.norm(a) > 0.5 else np.nan
-                    for a, b in zip(q_est, q_true)])
+    att = np.degrees(angles_between(q_est, q_true))
     return {"t": s["time"], "pos_C": pos_C, "pos": np.linalg.norm(pos_C, axis=1), "att_deg": att}
 
 

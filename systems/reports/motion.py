@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rpo.blocks.frames import angle_between, canonical
+from rpo.blocks.frames import angles_between, canonical
 from rpo.systems.reports.common import (error_rows, figure, image_rows, save_figure, timing_rows, vector,
                                         write_summary)
 from rpo.systems.reports.estimate import error_panels
@@ -38,7 +38,7 @@ def motion_errors(s: np.ndarray) -> dict[str, np.ndarray]:
     t = s["time"]
     q_est, q_true = vector(s, "estimator.q_TC_est", 4), vector(s, "dynamics.q_TC", 4)
     r_est, r_true = vector(s, "estimator.r_CT_C_est"), vector(s, "dynamics.r_CT_C")
-    att = np.degrees([angle_between(a, b) for a, b in zip(q_est, q_true)])
+    att = np.degrees(angles_between(q_est, q_true))
     return {"t": t, "att_deg": att, "pos_m": np.linalg.norm(r_est - r_true, axis=1),
             "q_est": q_est, "q_true": q_true, "r_est": r_est, "r_true": r_true}
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rpo.blocks.frames import angle_between, dcm
+from rpo.blocks.frames import angles_between, dcm
 from rpo.systems.reports.common import figure, reliable_count, save_figure, vector, write_summary
 from rpo.systems.reports.estimate import estimate_vs_truth
 from rpo.systems.reports.relative import SETTLE_S, chaser_in_T
@@ -28,8 +28,7 @@ def errors(samples: np.ndarray) -> dict[str, np.ndarray]:
     est_r = vector(samples, "estimator.r_CT_C_est")
     true_r = vector(samples, "dynamics.r_CT_C")
     q_est, q_true = vector(samples, "estimator.q_TC_est", 4), vector(samples, "dynamics.q_TC", 4)
-    att = np.array([np.degrees(angle_between(a, b)) if np.linalg.norm(a) > 0.5 else np.nan
-                    for a, b in zip(q_est, q_true)])
+    att = np.degrees(angles_between(q_est, q_true))
     return {"t": t, "r_T": r_T, "ref_T": ref, "pos_err_T": r_T - ref,
             "est_pos_err": np.linalg.norm(est_r - true_r, axis=1), "est_att_err_deg": att,
             "theta_LOS_deg": np.degrees(samples["controller.theta_LOS"])}

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
-from rpo.blocks.frames import angle_between, canonical, compose, dcm, inverse, quat, quat_rate, skew
+from rpo.blocks.frames import angle_between, angles_between, canonical, compose, dcm, inverse, quat, quat_rate, skew
 
 quaternions = st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda q: np.linalg.norm(q) > 0.1)
 
@@ -46,3 +46,14 @@ def test_a_vector_maps_from_B_to_A():
     # q_AB for a +90 deg turn of {A} about z relative to {B}: x_B is -y in {A}
     q_AB = Rotation.from_euler("z", -90, degrees=True).as_quat()
     np.testing.assert_allclose(dcm(q_AB) @ [1.0, 0.0, 0.0], [0.0, -1.0, 0.0], atol=1e-12)
+
+
+def test_angles_between_is_angle_between_row_by_row_and_nan_for_unset_quaternions():
+    rng = np.random.default_rng(5)
+    q1, q2 = Rotation.random(50, random_state=rng).as_quat(), Rotation.random(50, random_state=rng).as_quat()
+    q1[7] = 0.0  # an estimate not yet set
+    got = angles_between(q1, q2)
+    assert np.isnan(got[7]) and np.isnan(got).sum() == 1
+    want = [angle_between(a, b) for k, (a, b) in enumerate(zip(q1, q2)) if k != 7]
+    np.testing.assert_allclose(np.delete(got, 7), want, rtol=0, atol=1e-12)
+    assert angles_between(q2[:1], -q2[:1])[0] < 1e-7  # q and -q: the same attitude
