@@ -40,7 +40,7 @@ import numpy as np
 from rpo.blocks.errors import ParameterError, PortError
 from rpo.blocks.estimator.image_quality import check_glare, relative_config
 from rpo.blocks.estimator.stereo_config import StereoConfig  # re-exported: the stereo API in one import
-from rpo.blocks.estimator.stereo_roi import crop_slices
+from rpo.blocks.estimator.stereo_roi import crop_pair
 from rpo.blocks.estimator.subpixel import refine_disparity
 
 __all__ = ["StereoConfig", "StereoResult", "stereo_points", "disparity_map", "reproject"]
@@ -284,9 +284,10 @@ def _coarse_disparity(left: np.ndarray, right: np.ndarray, config: StereoConfig,
     Only the crop BM needs for the region is matched (the whole pair when the
     region is the whole image).
     """
-    rows, cols, (v0, v1), (u0, u1) = crop_slices(region, config, left.shape)
-    crop = disparity_map(left[rows, cols], right[rows, cols], config, refine=False)
-    return crop[v0 - rows.start:v1 - rows.start, u0 - cols.start:u1 - cols.start], v0, u0
+    # zero-padded where the search runs off the image (a target filling the view at close range)
+    lc, rc, (dv, du), (v0, v1), (u0, u1) = crop_pair(left, right, region, config)
+    crop = disparity_map(lc, rc, config, refine=False)
+    return crop[dv:dv + v1 - v0, du:du + u1 - u0], v0, u0
 
 
 def _depth_gated(block: np.ndarray, corner: tuple[int, int], rig: Any,

@@ -88,6 +88,49 @@ def crop_slices(roi: Any, config: Any, shape: tuple[int, int]) -> tuple | None:
     return slice(cv0, cv1), slice(cu0, cu1), (v0, v1), (u0, u1)
 
 
+def crop_pair(left: np.ndarray, right: np.ndarray, roi: Any, config: Any) -> tuple | None:
+    """The pair's crop for a region, zero-padded where BM's search runs off the image.
+
+    StereoBM leaves the ``num_disparities + window / 2`` columns at the left
+    edge of its input unmatched (and the flipped, right-reference search the
+    same at the right edge). At close range the target fills the image and
+    the range-sized search is wide (~110 px at 5 m, up to 256 when
+    acquiring), so a crop clipped at the image edge lost up to 80 % of the
+    width. Black columns beyond the edge are what the camera sees there (no
+    target: the dark-sky gate drops them), so every pixel of the region gets
+    the full search. Inside the image the crop is :func:`crop_slices`' one.
+
+    Parameters
+    ----------
+    left, right : (H, W) uint8 ndarray
+        Rectified images.
+    roi : (4,) sequence of int
+        Region ``(u0, v0, u1, v1)`` [px], half-open.
+    config : StereoConfig
+        ``window``, ``min_disparity`` and ``num_disparities`` size the crop.
+
+    Returns
+    -------
+    tuple or None
+        ``(left_crop, right_crop, (dv, du), (v0, v1), (u0, u1))``: the crops,
+        the region's corner inside them and the region clipped to the image;
+        None when the region lies outside the image.
+    """
+    sl = crop_slices(roi, config, left.shape)
+    if sl is None:
+        return None
+    rows, cols, (v0, v1), (u0, u1) = sl
+    w = left.shape[1]
+    reach = config.min_disparity + config.num_disparities + config.window // 2 + 1
+    pad_l, pad_r = max(reach - u0, 0), max(u1 + reach - w, 0)
+    if pad_l == 0 and pad_r == 0:  # the search fits: no copy, the same crop as before
+        return left[rows, cols], right[rows, cols], (v0 - rows.start, u0 - cols.start), (v0, v1), (u0, u1)
+    a, b = max(u0 - reach, 0), min(u1 + reach, w)
+    widths = ((0, 0), (pad_l, pad_r))
+    lc, rc = (np.pad(img[rows, a:b], widths) for img in (left, right))
+    return lc, rc, (v0 - rows.start, u0 - a + pad_l), (v0, v1), (u0, u1)
+
+
 def _at_least(a: int, b: int, size: int, n: int) -> tuple[int, int]:
     # [a, b) clipped to [0, n) and grown to ``size`` (StereoBM refuses crops
     # smaller than its window and search range, e.g. at an image corner)
