@@ -103,14 +103,14 @@ def fbm(x, y, z, freq, octaves, salt):
     return val, gx, gy, gz
 
 
-@njit(parallel=True, cache=True)
-def _bake(charts, steps, mats, table, octaves, out):
-    """:func:`fbm` at every texel of ``charts`` (:mod:`rpo.renderer.texture`) into ``out`` (N, 4).
+@njit(cache=True)  # serial: a parallel loop costs ~1 s more cold compilation, to save ~0.2 s once per target
+def bake(charts, steps, mats, table, octaves, out):
+    """:func:`fbm` at every texel of ``charts`` (:func:`rpo.renderer.texture.bake`) into ``out`` (N, 4).
 
     ``steps`` (C, 6): the chart's two texel steps in {T} [m]; ``mats`` (C,) its material.
     """
     offsets = charts[:, 11].copy()
-    for i in prange(out.shape[0]):
+    for i in range(out.shape[0]):
         ch = np.searchsorted(offsets, float(i), side="right") - 1
         nu, k, m = int(charts[ch, 9]), i - int(charts[ch, 11]), mats[ch]
         u, v = float(k % nu), float(k // nu)
@@ -254,9 +254,10 @@ def _shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, tex, su
     weak Earth-albedo term, plus a Phong lobe on a wrinkled normal (gradient
     of fBm), both in {T}; ``lit`` gates the sun terms (self-shadowing).
     ``table`` rows are :data:`rpo.renderer.materials.TABLE`; ``tex`` =
-    (face_chart, charts, texels) of :func:`rpo.renderer.texture.bake` (faces
-    of chart -1: fBm per pixel). ``out`` (H, W) float32, 0 on the background.
+    (face_chart, charts, texels) of :func:`rpo.renderer.texture.bake`, the
+    fBm baked per face. ``out`` (H, W) float32, 0 on the background.
     """
+    face_chart, charts, texels = tex
     H, W = depth.shape
     fx, fy, cx, cy = intr[0], intr[1], intr[2], intr[3]
     s0, s1, s2 = sun_T[0], sun_T[1], sun_T[2]
@@ -275,15 +276,11 @@ def _shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, tex, su
             if n0 * v0 + n1 * v1 + n2 * v2 < 0.0:  # seen from the back (open meshes): two-sided
                 n0, n1, n2 = -n0, -n1, -n2
             m = face_mat[f]
-            albedo, ks, shin, wrinkle, mottle, freq = (table[m, 0], table[m, 1], table[m, 2],
-                                                       table[m, 3], table[m, 4], table[m, 5])
+            albedo, ks, shin, wrinkle, mottle = table[m, 0], table[m, 1], table[m, 2], table[m, 3], table[m, 4]
             # wrinkles: tilt the normal by the tangential part of an fBm gradient
             # one fBm serves both: its gradient wrinkles the normal, its value mottles the albedo
-            ch = tex[0][f]
-            if ch >= 0:
-                a, g0, g1, g2 = _texel(p0, p1, p2, tex[1][ch], tex[2])
-            else:
-                a, g0, g1, g2 = fbm(p0, p1, p2, freq, 3, np.uint64(m * 16 + 1))
+            # (baked per face, rpo.renderer.texture: 3 octaves of hashed noise per pixel cost 2/3 of shade)
+            a, g0, g1, g2 = _texel(p0, p1, p2, charts[face_chart[f]], texels)
             gn = g0 * n0 + g1 * n1 + g2 * n2
             m0 = n0 - wrinkle * (g0 - gn * n0)
             m1 = n1 - wrinkle * (g1 - gn * n1)
@@ -351,7 +348,6 @@ def _expose(radiance, gain, sigma, seed, frame, cam, img):
             img[r, c] = np.uint8(min(max(x, 0.0), 255.0))
 
 
-bake = _chunked(_bake, 4096)
 gbuffer = _chunked(_gbuffer, _CHUNK)
 shade = _chunked(_shade, _CHUNK)
 expose = _chunked(_expose, _CHUNK)

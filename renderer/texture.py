@@ -10,9 +10,8 @@ interpolation of the value and the 3-D gradient (:func:`bake`). The grid
 has :data:`TEXELS_PER_CELL` texels across the finest octave's lattice cell:
 the interpolated texture differs from the exact one by a few per cent of its
 amplitude (``tests/renderer/test_texture.py``), far below what the 8-bit
-images resolve after the sensor noise. Faces whose chart would exceed
-:data:`MAX_TEXELS` (a large, sparse coplanar group of a mesh file) keep the
-exact per-pixel evaluation. The texels are kept in the per-user cache
+images resolve after the sensor noise. A mesh whose charts would exceed
+:data:`MAX_TEXELS` together (a large mesh file) gets coarser texels. The texels are kept in the per-user cache
 (:func:`cached_bake`, beside numba's), so only a new target or a new kernel
 pays the bake (about 0.4 s on 2 cores for the default target).
 """
@@ -32,7 +31,7 @@ from rpo.renderer._jit import cache_dir, kernels
 TEXELS_PER_CELL = 8
 #: Octaves of the shader's fBm (the finest lattice is ``2**(OCTAVES-1)`` x the base frequency).
 OCTAVES = 3
-#: Largest number of texels of all charts together; the faces beyond it stay procedural.
+#: Largest number of texels of all charts together (128 MiB); beyond it the texels are coarser.
 MAX_TEXELS = 8_000_000
 
 
@@ -43,7 +42,7 @@ class BakedTexture:
     Attributes
     ----------
     face_chart : (F,) int32 ndarray
-        Chart of each face, -1 where the face is shaded procedurally.
+        Chart of each face.
     charts : (C, 12) float64 ndarray
         Per chart: origin in {T} [m] (texel (0, 0)), the two in-plane axes
         scaled to texels per metre, then ``nu``, ``nv`` (texels per row and
@@ -107,22 +106,26 @@ def bake(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, material:
     -------
     BakedTexture
     """
-    face_chart = np.full(len(faces), -1, np.int32)
-    charts, steps, mats, total = [], [], [], 0
-    for (m, *_), group in _plane_groups(vertices, faces, normals, material).items():
-        h = 1.0 / (table[m, 5] * 2 ** (OCTAVES - 1) * TEXELS_PER_CELL)  # texel spacing [m]
-        origin, nu, nv, axes = _chart(vertices[faces[group]].reshape(-1, 3), normals[group[0]], h)
-        if total + nu * nv > MAX_TEXELS:
-            continue
-        face_chart[group] = len(charts)
-        charts.append(np.concatenate([origin, axes[0] / h, axes[1] / h, [nu, nv, total]]))
-        steps.append(np.concatenate([axes[0] * h, axes[1] * h]))
-        mats.append(m)
-        total += nu * nv
+    groups = list(_plane_groups(vertices, faces, normals, material).items())
+    coarse = 1.0
+    for _ in range(2):  # a second pass with coarser texels where a large mesh would exceed MAX_TEXELS
+        face_chart = np.full(len(faces), -1, np.int32)
+        charts, steps, mats, total = [], [], [], 0
+        for (m, *_), group in groups:
+            h = coarse / (table[m, 5] * 2 ** (OCTAVES - 1) * TEXELS_PER_CELL)  # texel spacing [m]
+            origin, nu, nv, axes = _chart(vertices[faces[group]].reshape(-1, 3), normals[group[0]], h)
+            face_chart[group] = len(charts)
+            charts.append(np.concatenate([origin, axes[0] / h, axes[1] / h, [nu, nv, total]]))
+            steps.append(np.concatenate([axes[0] * h, axes[1] * h]))
+            mats.append(m)
+            total += nu * nv
+        if total <= MAX_TEXELS:
+            break
+        coarse *= 1.05 * np.sqrt(total / MAX_TEXELS)
     charts = np.array(charts, np.float64).reshape(-1, 12)
     if texels is None or texels.shape != (total, 4) or texels.dtype != np.float32:
         texels = np.empty((total, 4), np.float32)
-        kernels().bake(charts, np.array(steps), np.array(mats, np.int64), table, OCTAVES, texels)
+        kernels().bake(charts, np.array(steps).reshape(-1, 6), np.array(mats, np.int64), table, OCTAVES, texels)
     return BakedTexture(face_chart, charts, texels)
 
 
