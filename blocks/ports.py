@@ -287,6 +287,40 @@ class Block:
         raise NotImplementedError
 
 
+class FlatOutputs(dict):
+    """Outputs whose real ports are views into one float64 array, :attr:`flat`.
+
+    A block may return this from ``initialize``/``step`` when it computes all
+    its real outputs into one array: ``flat`` holds every real output element
+    in the order of ``spec.outputs``. The output check then sums ``flat`` once
+    and the FMU wrapper reads it with one ``tolist`` (per port, both cost ~10
+    us a step for the dynamics' 16 ports). Setting an item drops ``flat``:
+    it would no longer say what the mapping holds.
+
+    Parameters
+    ----------
+    flat : (n,) ndarray
+        Every real output element, in the spec's order.
+    values : mapping
+        Outputs by port name, each real port a view of ``flat``.
+    """
+
+    __slots__ = ("flat",)
+
+    def __init__(self, flat: np.ndarray, values: Mapping[str, Any]) -> None:
+        super().__init__(values)
+        self.flat: np.ndarray | None = flat
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        self.flat = None
+        super().__setitem__(key, value)
+
+    def update(self, *args: Any, **kwargs: Any) -> None:
+        """``dict.update``, dropping :attr:`flat`."""
+        self.flat = None
+        super().update(*args, **kwargs)
+
+
 def check_outputs(spec: BlockSpec, y: Mapping[str, Any], t: float, t_start: float | None = None) -> None:
     """Raise if a real output of a block is NaN or inf.
 
@@ -319,6 +353,9 @@ def _all_finite(names: tuple[str, ...], y: Mapping[str, Any]) -> bool:
     # the hot path (every step of every block): one concatenation and one sum instead
     # of a numpy call per port; NaN and inf propagate into the sum, and an overflow
     # of the sum itself (values near 1e308) falls through to the exact check per port
+    flat = getattr(y, "flat", None)  # FlatOutputs: the one array already holds them all
+    if flat is not None and math.isfinite(flat.sum()):
+        return True
     arrays = []
     for name in names:
         value = y.get(name)

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import operator
 import sys
 from typing import Any, ClassVar
 
@@ -47,6 +48,8 @@ from rpo.fmus._describe import complete, initial_outputs
 from rpo.fmus._guard import GuardedSlave
 
 _VARIABLE = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}
+_UNPLANNED = object()  # no plan yet for this list of value references
+_MAX_PLANS = 256
 
 
 class BlockFmu(GuardedSlave):
@@ -81,8 +84,12 @@ class BlockFmu(GuardedSlave):
         self._out: dict[str, Any] = {p.name: p.default_value() for p in spec.outputs}
         self._t0 = 0.0
         self._out_vrs: list[int] = []  # value references of the real outputs, in _flatten's order
-        self._flat: dict[int, float] | None = None  # real outputs by value reference, since the step
+        self._flat: list[float] | None = None  # the real outputs in _out_vrs order, since the step
         self._in_names: dict[int, str] = {}  # real inputs and parameters: value reference -> FMI name
+        # per list of value references a master reads or writes (the same few every step):
+        # how to answer it, worked out once (None: not all real outputs / real inputs)
+        self._get_plans: dict[tuple[int, ...], Any] = {}
+        self._set_plans: dict[tuple[int, ...], tuple[str, ...] | None] = {}
         self.block: Block | None = None
         self._init_error: str | None = None
         self._initializing = False
@@ -94,6 +101,9 @@ class BlockFmu(GuardedSlave):
             self._register(port, Fmi2Causality.input, _signal_variability(port))
         for port in spec.outputs:
             self._register(port, Fmi2Causality.output, _signal_variability(port))
+        self._out_index = {vr: i for i, vr in enumerate(self._out_vrs)}
+        # the FMI names of each input port, once (Port.fmi_names is a property)
+        self._inputs = [(p, tuple(p.fmi_names)) for p in spec.inputs]
 
     # -- variable registration ------------------------------------------
     def _register(self, port: Port, causality: Fmi2Causality, variability: Fmi2Variability) -> None:
@@ -139,24 +149,57 @@ class BlockFmu(GuardedSlave):
         """fmi2GetReal: outputs from one flat copy per step, others through their getters."""
         if self._initializing:
             self._initialize_block()
-        values = self._flat if self._flat is not None else self._flatten()
-        try:
-            return [values[vr] for vr in vrs]
-        except KeyError:  # an input, a parameter or another type: pythonfmu's checked path
+        key = tuple(vrs)
+        pick = self._get_plans.get(key, _UNPLANNED)
+        if pick is _UNPLANNED:
+            pick = self._plan(self._get_plans, key, self._pick(key))
+        if pick is None:  # an input, a parameter or another type: pythonfmu's checked path
             return super().get_real(vrs)
+        return pick(self._flat if self._flat is not None else self._flatten())
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         """fmi2SetReal: inputs and parameters stored by FMI name."""
-        names, store = self._in_names, self._values
-        if all(vr in names for vr in vrs):
-            for vr, value in zip(vrs, values):
-                store[names[vr]] = value
-        else:  # an output or another type: pythonfmu's path raises the TypeError
+        key = tuple(vrs)
+        names = self._set_plans.get(key, _UNPLANNED)
+        if names is _UNPLANNED:
+            known = self._in_names
+            names = self._plan(self._set_plans, key,
+                               tuple(known[vr] for vr in key) if all(vr in known for vr in key) else None)
+        if names is None:  # an output or another type: pythonfmu's path raises the TypeError
             super().set_real(vrs, values)
+            return
+        store = self._values
+        for name, value in zip(names, values):
+            store[name] = value
 
-    def _flatten(self) -> dict[int, float]:
+    def _pick(self, vrs: tuple[int, ...]) -> Any:
+        """A function of the flat outputs answering ``vrs`` (a fresh list), or None."""
+        index = self._out_index
+        if not all(vr in index for vr in vrs):
+            return None
+        positions = [index[vr] for vr in vrs]
+        if positions == list(range(len(index))):
+            return list.copy  # every real output in order: what a recorder reads
+        if len(positions) == 1:
+            i = positions[0]
+            return lambda flat: [flat[i]]
+        get = operator.itemgetter(*positions)
+        return lambda flat: list(get(flat))
+
+    @staticmethod
+    def _plan(plans: dict, key: tuple[int, ...], plan: Any) -> Any:
+        if len(plans) >= _MAX_PLANS:  # a tool reading ever new lists: keep the memory bounded
+            plans.clear()
+        plans[key] = plan
+        return plan
+
+    def _flatten(self) -> list[float]:
         # every real output element as a float, once per step (the master reads the
         # connected ones after each step and the recorded ones at each output time)
+        flat_array = getattr(self._out, "flat", None)  # FlatOutputs: one array, in the spec's order
+        if flat_array is not None and flat_array.size == len(self._out_vrs):
+            self._flat = flat_array.tolist()
+            return self._flat
         flat: list[float] = []
         for port in self.block_class.spec.outputs:
             if port.kind == "real":
@@ -170,8 +213,8 @@ class BlockFmu(GuardedSlave):
         if len(flat) != len(self._out_vrs):
             raise RpoError(f"block {self.block_class.spec.name}: {len(flat)} real output values "
                            f"for {len(self._out_vrs)} declared elements")
-        self._flat = dict(zip(self._out_vrs, flat))
-        return self._flat
+        self._flat = flat
+        return flat
 
     # -- the model description (FMU build only) ------------------------------
     def to_xml(self, model_options: dict[str, str] | None = None):
@@ -214,10 +257,12 @@ class BlockFmu(GuardedSlave):
         raise KeyError(f"{self.instance_name} has no variable {name!r}")
 
     # -- values between FMI scalars and block ports -----------------------
-    def _gather(self, ports: tuple[Port, ...]) -> dict[str, Any]:
+    def _gather(self, ports: Any) -> dict[str, Any]:
+        # ports: Port objects, or (port, FMI names) pairs as in self._inputs
         values = self._values
-        return {p.name: np.array([values[n] for n in p.fmi_names], dtype=float) if p.size > 1
-                else values[p.fmi_names[0]] for p in ports}
+        pairs = (p if type(p) is tuple else (p, p.fmi_names) for p in ports)
+        return {p.name: np.array([values[n] for n in names], dtype=float) if p.size > 1
+                else values[names[0]] for p, names in pairs}
 
     def _scatter(self, values: dict[str, Any]) -> None:
         missing = self._out.keys() - values.keys()
@@ -289,18 +334,18 @@ class BlockFmu(GuardedSlave):
 
     def _checked_inputs(self) -> dict[str, Any]:
         if self.block_class.accepts_bad_inputs:
-            return self._gather(self.block_class.spec.inputs)  # the block flags bad values itself
+            return self._gather(self._inputs)  # the block flags bad values itself
         # hot path (every step): real vectors go straight from the FMI scalars into one
         # array each, checked with a single sum; other kinds through blocks.ports.coerce
         values, out = self._values, {}
-        for port in self.block_class.spec.inputs:
+        for port, names in self._inputs:
             if port.kind == "real" and port.size > 1:
-                vals = [values[n] for n in port.fmi_names]
+                vals = [values[n] for n in names]
                 if not math.isfinite(sum(vals)):  # NaN or inf anywhere propagates to the sum
                     raise PortError(f"{port.name}: not finite: {vals}")
                 out[port.name] = np.array(vals, dtype=float)
             else:
-                out[port.name] = coerce(port, values[port.fmi_names[0]])
+                out[port.name] = coerce(port, values[names[0]])
         return out
 
 

@@ -25,7 +25,7 @@ from rpo.blocks.dynamics.sensors import Gyro
 from rpo.blocks.dynamics.spec import SPEC
 from rpo.blocks.errors import ParameterError, PortError
 from rpo.blocks.jit import load_kernels
-from rpo.blocks.ports import Block
+from rpo.blocks.ports import Block, FlatOutputs
 
 
 def kernels() -> ModuleType:
@@ -173,7 +173,8 @@ class DynamicsBlock(Block):
         tail = np.array((*self.gyro.measure(x[23:26]), *x[26:29], *F, *tau))
         flat = np.empty(52)
         self._k.outputs(np.array(x), self._prm, self._sun_arr, tail, flat)
-        return {name: flat[a:b] for name, a, b in _OUTPUT_SLICES}
+        # FlatOutputs: the output check and the FMU read the one array, not 16 slices
+        return FlatOutputs(flat, {name: flat[a:b] for name, a, b in _OUTPUT_SLICES})
 
     def _outputs_python(self, F: tuple, tau: tuple) -> dict[str, Any]:
         """The outputs on Python floats: the reference ``kernels.outputs`` is tested against."""

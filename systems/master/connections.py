@@ -9,9 +9,10 @@ so a 5 s image string is copied once per image, not once per 0.1 s tick.
 
 from __future__ import annotations
 
+import functools
 from collections import defaultdict
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 from rpo.systems.master.slaves import Slave
 from rpo.systems.structure import Connection
@@ -27,6 +28,7 @@ class _Route:
     # kind -> (indices into the source's output list of that kind, destination vrs)
     by_type: dict[str, tuple[list[int], list[int]]] = field(default_factory=dict)
     seen_version: int = 0  # version 0: the source has published nothing yet
+    writers: list | None = None  # (kind, indices, bound setter of the destination), made at first use
 
 
 class Transfers:
@@ -59,9 +61,10 @@ class Transfers:
         """Read a slave's connected outputs (call after it stepped)."""
         kinds = self._out_kinds.get(name)
         if kinds is None:
-            kinds = self._out_kinds[name] = [(k, vrs) for k, vrs in self.out_vrs[name].items() if vrs]
-        slave = self.slaves[name]
-        return {k: slave.get_typed(k, vrs) for k, vrs in kinds}
+            slave = self.slaves[name]
+            kinds = self._out_kinds[name] = [(k, _reader(slave, k, vrs))
+                                             for k, vrs in self.out_vrs[name].items() if vrs]
+        return {k: read() for k, read in kinds}
 
     def publish(self, name: str, values: dict[str, list[Any]]) -> None:
         """Make ``values`` the latest outputs of ``name``."""
@@ -76,10 +79,24 @@ class Transfers:
             if version == route.seen_version:
                 continue
             latest = self.latest[route.src]
-            for kind, (idx, vrs) in route.by_type.items():
-                dst.set_typed(kind, vrs, [latest[kind][i] for i in idx])
+            if route.writers is None:
+                route.writers = [(kind, idx, _writer(dst, kind, vrs)) for kind, (idx, vrs) in route.by_type.items()]
+            for kind, idx, write in route.writers:
+                values = latest[kind]
+                write([values[i] for i in idx])
             route.seen_version = version
 
     def sources_of(self) -> set[tuple[str, str]]:
         """Edges ``(src, dst)`` of the component graph."""
         return {(r.src, dst) for dst, routes in self.routes.items() for r in routes}
+
+
+def _reader(slave: Any, kind: str, vrs: list[int]) -> Callable[[], list[Any]]:
+    # an FMU slave binds its C call once (Slave.reader); a plain block's slave has no need
+    bind = getattr(slave, "reader", None)
+    return bind(kind, vrs) if bind is not None else functools.partial(slave.get_typed, kind, vrs)
+
+
+def _writer(slave: Any, kind: str, vrs: list[int]) -> Callable[[list[Any]], None]:
+    bind = getattr(slave, "writer", None)
+    return bind(kind, vrs) if bind is not None else functools.partial(slave.set_typed, kind, vrs)

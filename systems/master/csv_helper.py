@@ -18,7 +18,10 @@ What stays as before:
   next row or at the end of the run;
 * the helper ignores SIGINT and SIGTERM and ends only when its pipe closes:
   a master stopped by a signal, or killed outright, still leaves every row it
-  handed over on disk as whole lines.
+  handed over on disk as whole lines. The master hands rows over in batches
+  (:data:`BATCH_BYTES`, or at once after :data:`BATCH_SECONDS` without one) and
+  the rest at the end of the run, also a failed or stopped one: only a master
+  killed outright (SIGKILL) loses the rows of its last batch.
 
 The text is the same as the in-process writer's (:class:`RowText`).
 """
@@ -30,6 +33,7 @@ import signal
 import struct
 import subprocess
 import sys
+import time
 from array import array
 from pathlib import Path
 from typing import Any
@@ -38,6 +42,10 @@ from rpo.systems.errors import OutputError
 from rpo.systems.outputs import LineWriter
 
 _FLOATS, _TEXT = b"F", b"T"
+#: a batch of rows handed to the helper at once [bytes] (a pipe holds 64 KiB)
+BATCH_BYTES = 8192
+#: a row coming this long after the last hand-over is handed over at once [s]
+BATCH_SECONDS = 0.2
 _CHILD = "from rpo.systems.master.csv_helper import helper_main; helper_main()"
 
 
@@ -97,15 +105,35 @@ class HelperWriter:
         lines.close()  # the helper holds the file now
         self._pipe = self._proc.stdin.fileno()
         self._error: str | None = None
+        self._pending = bytearray()  # rows not handed over yet (at most a batch)
+        self._handed = 0.0  # when rows were last handed over (perf_counter)
 
-    def write(self, values: list[Any]) -> None:
-        """Hand one row over (raises the helper's OutputError if it has stopped)."""
-        if len(values) == self.n and set(map(type, values)) == {float}:
-            data = _FLOATS + array("d", values).tobytes()
+    def write(self, values: list[Any], floats: bool = False) -> None:
+        """Hand one row over (raises the helper's OutputError if it has stopped).
+
+        ``floats``: the caller knows every value is a Python float (no check).
+
+        Rows come in batches of up to :data:`BATCH_BYTES`: one ``os.write``
+        and one wake-up of the helper per batch instead of per row (each cost
+        the master ~10 us a row at every base step). A row that comes
+        :data:`BATCH_SECONDS` or more after the last hand-over goes at once,
+        so sparse rows are never held back.
+        """
+        pending = self._pending
+        if len(values) == self.n and (floats or set(map(type, values)) == {float}):
+            pending += _FLOATS
+            pending += array("d", values).tobytes()
         else:
             text = ",".join(literal(v) for v in values).encode()
-            data = _TEXT + struct.pack("<I", len(text)) + text
-        view, done = memoryview(data), 0
+            pending += _TEXT + struct.pack("<I", len(text)) + text
+        if len(pending) >= BATCH_BYTES or time.perf_counter() - self._handed >= BATCH_SECONDS:
+            self.flush()
+
+    def flush(self) -> None:
+        """Hand the rows still held over now."""
+        view, done = memoryview(bytes(self._pending)), 0
+        self._pending.clear()
+        self._handed = time.perf_counter()
         try:
             while done < len(view):
                 done += os.write(self._pipe, view[done:])
@@ -113,13 +141,20 @@ class HelperWriter:
             raise OutputError(self._stopped()) from None
 
     def close(self, ok: bool) -> None:
-        """Close the pipe and wait for the helper to write the rest.
+        """Hand the last rows over, close the pipe and wait for the helper to write them.
 
         Raises
         ------
         OutputError
             The helper failed (only when ``ok``: a run that failed already keeps its own error).
         """
+        try:
+            self.flush()
+        except OutputError:
+            if ok:
+                self._proc.stdin.close()
+                self._proc.wait()
+                raise
         self._proc.stdin.close()
         self._proc.wait()
         if self._proc.returncode != 0 and ok:

@@ -75,6 +75,16 @@ class SlaveView:
         return self.get(name)[0]
 
 
+class FloatRow(list):
+    """A recorded row whose values are all Python floats, as the master records them.
+
+    Writers take it as it is, without checking each value's type (~2.5 us a
+    row of 53 values); a plain list is checked.
+    """
+
+    __slots__ = ()
+
+
 class Observer:
     """Base class with no-op hooks."""
 
@@ -127,7 +137,7 @@ class CsvWriter(Observer):
     def on_sample(self, t, row):
         values = [float(t), *row]
         if self._helper is not None:
-            self._helper.write(values)
+            self._helper.write(values, floats=type(row) is FloatRow)
         else:
             self._lines.write(self._text.line(values), f"the row at t={t:g} s")
 
@@ -208,7 +218,7 @@ class MemoryRecorder(Observer):
         self.columns = list(columns)
 
     def on_sample(self, t, row):
-        self.rows.append((float(t), *(float(v) for v in row)))
+        self.rows.append((float(t), *row) if type(row) is FloatRow else (float(t), *(float(v) for v in row)))
 
     def result(self) -> np.ndarray:
         dtype = [("time", np.float64)] + [(c, np.float64) for c in self.columns]

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import fnmatch
+import functools
 import re
 import time
 from dataclasses import dataclass, field
@@ -48,7 +49,7 @@ from rpo.systems.master.checks import check_manipulators, check_out_dir, run_gri
 from rpo.systems.master.connections import TYPES, Transfers
 from rpo.systems.master.manipulators import Manipulator
 from rpo.systems.master import interrupts
-from rpo.systems.master.observers import CsvWriter, MemoryRecorder, Observer, SlaveView
+from rpo.systems.master.observers import CsvWriter, FloatRow, MemoryRecorder, Observer, SlaveView
 from rpo.systems.master.observers import read_results
 from rpo.systems.master.options import RunOptions
 from rpo.systems.master.progress import progress_observer
@@ -267,8 +268,8 @@ class _Recording:
         self.slaves = slaves
         names = _expand(slaves, record)
         self.columns = names
-        # per slave and type: vrs and the column index of each
-        self.plan: list[tuple[Slave, str, list[int], list[int]]] = []
+        # per slave and type: its bound reader and the column index of each value
+        self.plan: list[tuple[Slave, Callable[[], list[Any]], list[int], slice | None, bool]] = []
         for slave in slaves.values():
             for kind in TYPES:
                 cols = [i for i, n in enumerate(names) if n.split(".", 1)[0] == slave.name
@@ -278,25 +279,29 @@ class _Recording:
                     # Real columns of one slave are usually side by side: one slice assignment
                     span = slice(cols[0], cols[-1] + 1) if kind == "Real" and cols == list(
                         range(cols[0], cols[-1] + 1)) else None
-                    self.plan.append((slave, kind, vrs, cols, span))
+                    read = slave.reader(kind, vrs) if hasattr(slave, "reader") else \
+                        functools.partial(slave.get_typed, kind, vrs)
+                    # an FMU's Real reader gives Python floats (ctypes doubles): no check per row
+                    floats = span is not None and getattr(read, "floats", False)
+                    self.plan.append((slave, read, cols, span, floats))
         self._row: list[float] = [0.0] * len(names)
         self._seen: list[Any] = [None] * len(self.plan)  # each plan entry's slave.changes at its last read
 
     def read(self) -> list[float]:
         """The recorded values now, every one a float (a fresh list)."""
         row, seen = self._row, self._seen
-        for j, (slave, kind, vrs, cols, span) in enumerate(self.plan):
+        for j, (slave, read, cols, span, floats) in enumerate(self.plan):
             changes = getattr(slave, "changes", None)
             if changes is not None and changes == seen[j]:
                 continue
             seen[j] = changes
-            values = slave.get_typed(kind, vrs)
-            if span is not None and set(map(type, values)) == {float}:
+            values = read()
+            if span is not None and (floats or set(map(type, values)) == {float}):
                 row[span] = values
                 continue
             for i, v in zip(cols, values):
                 row[i] = float(v)  # Integer and Boolean (0/1) columns too: one number type per row
-        return row.copy()
+        return FloatRow(row)
 
 
 def _expand(slaves: dict[str, Slave], record: Sequence[str] | None) -> list[str]:

@@ -11,6 +11,7 @@ further call; see :meth:`Slave.close`).
 
 from __future__ import annotations
 
+import functools
 import shutil
 import signal
 import sys
@@ -18,7 +19,7 @@ import tempfile
 import threading
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 from fmpy import calloc, extract, free
 from fmpy.fmi1 import FMICallException
@@ -66,6 +67,7 @@ class Slave:
         #: a reader that saw the same count may reuse the values it read
         self.changes = 0
         self._values: ValueAccess | None = None
+        self._do_step: Any = None
 
     # -- life cycle -----------------------------------------------------------
     def instantiate(self) -> None:
@@ -78,6 +80,9 @@ class Slave:
             self._state = "instantiated"
         # FMPy's per-call wrappers log each call when asked to (fmiCallLogger): keep them then
         self._values = ValueAccess(self._fmu) if self._fmu.fmiCallLogger is None else None
+        # fmi2DoStep itself, bound once: the call made most often
+        self._do_step = self._fmu._functions["fmi2DoStep"] if self._values is not None else None
+        self._component = self._fmu.component
 
     def setup(self, start_time: float) -> None:
         self.t = start_time
@@ -103,8 +108,10 @@ class Slave:
         n_log = len(self.log)
         self.changes += 1
         try:  # inline rather than through _call: this is the per-step hot path
-            if self._values is not None:
-                self._values.do_step(t, h)
+            if self._do_step is not None:
+                status = self._do_step(self._component, t, h, 1)  # no state kept before t
+                if status > 1:  # above fmi2Warning: as FMPy's doStep raises it
+                    raise FMICallException(function="fmi2DoStep", status=status)
             else:
                 self._fmu.doStep(t, h)
         except Exception as exc:  # noqa: BLE001 - becomes an FmuStepError with the FMU's log
@@ -216,6 +223,51 @@ class Slave:
                 values = [v.encode("utf-8") for v in values]
             self._call(f"fmi2Set{kind}", self._values.set, kind, vrs, values)
 
+    def reader(self, kind: str, vrs: list[int]) -> Callable[[], list[Any]]:
+        """A function of no arguments returning :meth:`get_typed` ``(kind, vrs)``.
+
+        Bound once for a list the master reads every tick (a connection, a
+        recorded slave): the same values and errors, without looking the
+        buffers up at each call. Made after :meth:`instantiate`.
+        """
+        if self._values is None or not vrs:
+            return functools.partial(self.get_typed, kind, list(vrs))
+        get, log, function = self._values.getter(kind, vrs), self.log, f"fmi2Get{kind}"
+
+        def read() -> list[Any]:
+            n_log = len(log)
+            try:
+                values = get()
+            except Exception as exc:  # noqa: BLE001 - every failure becomes an FmuStepError
+                raise self._error(function, exc, n_log) from None
+            if len(log) > n_log:
+                self._raise_logged(function, n_log)
+            return values
+        read.floats = kind == "Real"  # ctypes doubles come back as Python floats
+        return read
+
+    def writer(self, kind: str, vrs: list[int]) -> Callable[[list[Any]], None]:
+        """A function of the values doing :meth:`set_typed` ``(kind, vrs, values)``.
+
+        Bound once, as :meth:`reader`. Real values go to C as they are (ctypes
+        takes any real number, as ``float()`` would); other types through
+        :meth:`set_typed`.
+        """
+        if self._values is None or kind != "Real" or not vrs:
+            return functools.partial(self.set_typed, kind, list(vrs))
+        put, log = self._values.setter(kind, vrs), self.log
+
+        def write(values: list[Any]) -> None:
+            self.changes += 1
+            n_log = len(log)
+            try:
+                put(values)
+            except Exception as exc:  # noqa: BLE001 - every failure becomes an FmuStepError
+                raise self._error("fmi2SetReal", exc, n_log) from None
+            if len(log) > n_log:
+                self._raise_logged("fmi2SetReal", n_log)
+        return write
+
     def get_typed(self, kind: str, vrs: list[int]) -> list[Any]:
         """Values of ``vrs`` of FMI type ``kind`` (``String`` as bytes)."""
         if not vrs:
@@ -237,11 +289,16 @@ class Slave:
             result = fn(*args, **kwargs)
         except Exception as exc:  # noqa: BLE001 - every failure becomes an FmuStepError
             raise self._error(function, exc, n_log) from None
-        if len(self.log) > n_log and any(m.startswith(("[error]", "[fatal]")) for m in self.log[n_log:]):
+        if len(self.log) > n_log:
+            self._raise_logged(function, n_log)
+        return result
+
+    def _raise_logged(self, function: str, n_log: int) -> None:
+        """Raise if the FMU logged an error since the log had ``n_log`` lines."""
+        if any(m.startswith(("[error]", "[fatal]")) for m in self.log[n_log:]):
             # rpo FMUs never raise into pythonfmu's wrapper (that corrupts the heap): a failed
             # getter or setter logs an error and returns fmi2OK with placeholder values
             raise self._error(function, None, n_log)
-        return result
 
     def _error(self, function: str, exc: Exception | None, n_log: int) -> BaseException:
         """The exception for a failed call, given the log's length before it."""

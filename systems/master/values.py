@@ -12,7 +12,7 @@ errors are the same as FMPy's: a status above ``fmi2Warning`` raises
 from __future__ import annotations
 
 from ctypes import c_char_p, c_double, c_int, c_uint
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from fmpy.fmi1 import FMICallException
 
@@ -61,6 +61,35 @@ class ValueAccess:
         status = self._set[kind](self._fmu.component, vr_array, n, buffer)
         if status > _WARNING:
             raise FMICallException(function=f"fmi2Set{kind}", status=status)
+
+    def getter(self, kind: str, vrs: Sequence[int]) -> Callable[[], list[Any]]:
+        """A function of no arguments doing :meth:`get` ``(kind, vrs)``, bound once.
+
+        The hot path of the master: the instance handle, the C function and the
+        buffers are looked up here, not at every call (valid until the
+        instance is freed).
+        """
+        fn, component, function = self._get[kind], self._fmu.component, f"fmi2Get{kind}"
+        vr_array, n, buffer = _plan(kind, tuple(vrs))
+
+        def get() -> list[Any]:
+            status = fn(component, vr_array, n, buffer)
+            if status > _WARNING:
+                raise FMICallException(function=function, status=status)
+            return buffer[:]
+        return get
+
+    def setter(self, kind: str, vrs: Sequence[int]) -> Callable[[list[Any]], None]:
+        """A function of the values doing :meth:`set` ``(kind, vrs, values)``, bound once."""
+        fn, component, function = self._set[kind], self._fmu.component, f"fmi2Set{kind}"
+        vr_array, n, buffer = _plan(kind, tuple(vrs))
+
+        def put(values: list[Any]) -> None:
+            buffer[:] = values
+            status = fn(component, vr_array, n, buffer)
+            if status > _WARNING:
+                raise FMICallException(function=function, status=status)
+        return put
 
     def do_step(self, t: float, h: float) -> None:
         """``fmi2DoStep(t, h)``, no FMU state kept before ``t`` (as FMPy's default)."""
