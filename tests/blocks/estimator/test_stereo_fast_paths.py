@@ -151,6 +151,23 @@ def test_locked_share_at_pixels_equals_the_full_frame_filter(lock_window):
     assert np.ptp(fast) > 0.1  # the locked patch and chance (3/16) both seen
 
 
+def test_locked_share_at_on_arbitrary_float32_equals_the_float64_filter():
+    # float32 arithmetic in the fast path: any float32 map, not only BM's 1/16 px steps,
+    # including fractions at the tolerance's float32 neighbours and large values
+    rng = np.random.default_rng(3)
+    tol = subpixel._LOCK_TOL
+    edge = np.array([tol, np.nextafter(np.float32(tol), 1), np.nextafter(np.float32(tol), 0), 0.5, 1 / 16], np.float32)
+    disp = (rng.integers(0, 60, size=(90, 110)) + rng.choice(edge, size=(90, 110))).astype(np.float32)
+    big = rng.random(disp.shape) < 0.2
+    disp[big] = rng.uniform(0, 1e7, size=int(big.sum())).astype(np.float32)
+    disp[rng.random(disp.shape) < 0.3] = 0.0
+    v, u = rng.integers(0, 90, 400), rng.integers(0, 110, 400)
+    for window in (17, 31):
+        fast = subpixel.locked_share_at(disp, v, u, window)
+        assert np.array_equal(fast, subpixel.locked_share(disp, window)[v, u])
+        assert np.ptp(fast) > 0.05
+
+
 def test_refinement_with_the_smoothed_band_equals_whole_image_smoothing(lit_patch, monkeypatch):
     left, _ = lit_patch
     # the right view 16.6 px to the left of the left one: BM's 17 px is refined towards 16.6
