@@ -1,18 +1,25 @@
 """Benchmark: ms per 640x480 stereo pair (images + depth), both back ends, codec.
 
-    python bench/bench_renderer.py [--n 21]
+    python bench/bench_renderer.py [--n 21] [--against REV]
 
 Prints the start-up cost (import + kernel load/compile, first pair), the
 median ms per pair for the numba rasteriser (chosen) and the embree ray
 caster (alternative) in the same process, their ratio, and the base64-PNG
 encode/decode cost per image. Set OMP_WAIT_POLICY=PASSIVE (done by the
 renderer) and compare numbers only within one run: the machines are noisy.
+``--against REV`` also times, back to back in this process (CPU best of N,
+alternating), the pair with the kernels of git revision ``REV`` (e.g.
+``4c03476``, before the baked texture) called as that revision's renderer
+called them.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -54,10 +61,52 @@ def _stages(renderer, n: int) -> None:
           f"+ shading, Sun and sensor {pair - smap - 2 * view:.1f} ms")
 
 
+class _OldShade:
+    """Kernels of an older revision, ``shade`` called as that revision called it (no baked texture)."""
+
+    def __init__(self, module):
+        self.m = module
+
+    def __getattr__(self, name):
+        return getattr(self.m, name)
+
+    def shade(self, depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, tex, sun_T, ambient, out):
+        self.m.shade(np.where(fbuf >= 0, depth, 0.0), fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table,
+                     sun_T, ambient, out)
+
+
+def _against(renderer, rev: str, n: int) -> None:
+    """CPU best of ``n`` per pair, alternating this tree's kernels and those of revision ``rev``."""
+    src = subprocess.run(["git", "show", f"{rev}:renderer/kernels.py"], capture_output=True, check=True,
+                         cwd=Path(__file__).resolve().parent.parent).stdout
+    path = Path(tempfile.mkdtemp()) / f"old_kernels_{rev}.py"
+    path.write_bytes(src)
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    old = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(old)
+    old = _OldShade(old)
+    b = renderer.backend
+    new = (renderer.k, b.k, b.rk)
+    kits = {rev: (old, old, old), "this tree": new}
+    best = dict.fromkeys(kits, float("inf"))
+    for i in range(n + 1):  # the first round compiles the old kernels (temporary path: cold cache)
+        for name, (k, bk, brk) in kits.items():
+            renderer.k, b.k, b.rk = k, bk, brk
+            t = time.process_time()
+            renderer.render(*POSE, frame=i)
+            if i:
+                best[name] = min(best[name], time.process_time() - t)
+    renderer.k, b.k, b.rk = new
+    print(f"back to back, CPU best of {n} per pair: {rev} {1e3 * best[rev]:.1f} ms -> this tree "
+          f"{1e3 * best['this tree']:.1f} ms")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=21, help="repetitions (median)")
-    n = ap.parse_args(argv).n
+    ap.add_argument("--against", metavar="REV", help="also time the kernels of git revision REV, back to back")
+    args = ap.parse_args(argv)
+    n = args.n
 
     t0 = time.perf_counter()
     from rpo.blocks.imagecodec import decode_image, encode_image
@@ -68,6 +117,8 @@ def main(argv: list[str] | None = None) -> int:
     t2 = time.perf_counter()
     print(f"start-up: import + kernel load {1e3 * (t1 - t0):.0f} ms, first pair {1e3 * (t2 - t1):.0f} ms "
           f"(numba cache warm if ~<1 s; cold compile is ~10 s)")
+    if args.against:  # before embree starts: its idle worker threads spin and count in this process's CPU
+        _against(raster, args.against, n)
     rays = Renderer(target=raster.target, backend="rays")
     rays.render(*POSE, frame=0)
 

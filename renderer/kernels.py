@@ -103,38 +103,56 @@ def fbm(x, y, z, freq, octaves, salt):
     return val, gx, gy, gz
 
 
-@njit(cache=True)  # serial: a parallel loop costs ~1 s more cold compilation, to save ~0.2 s once per target
-def bake(charts, steps, mats, table, octaves, out):
-    """:func:`fbm` at every texel of ``charts`` (:func:`rpo.renderer.texture.bake`) into ``out`` (N, 4).
+#: Units of the baked texels (int16): |fBm| <= 1.75 (amplitudes 1 + 1/2 + 1/4), and each gradient
+#: component <= 3 per octave (smoothstep slope 1.5 times a corner difference <= 2), 9 in all, so the
+#: tangential gradient is below 9 sqrt(3) < 16. Steps of 6e-5 and 5e-4: far below the bilinear error.
+TEXEL_VALUE = 2.0 / 32767.0
+TEXEL_GRADIENT = 16.0 / 32767.0
 
-    ``steps`` (C, 6): the chart's two texel steps in {T} [m]; ``mats`` (C,) its material.
+
+@njit(cache=True)  # serial: a parallel loop costs ~1 s more cold compilation, to save ~0.2 s once per target
+def bake(charts, mats, table, octaves, out):
+    """:func:`fbm` at every texel of ``charts`` (:func:`rpo.renderer.texture.bake`) into ``out`` (N, 3).
+
+    ``mats`` (C,): each chart's material. Per texel: the value and the
+    gradient's two components along the chart's axes (its normal part is
+    never used: the shader tilts normals by the tangential part).
     """
-    offsets = charts[:, 11].copy()
+    offsets = charts[:, 12].copy()
     for i in range(out.shape[0]):
         ch = np.searchsorted(offsets, float(i), side="right") - 1
-        nu, k, m = int(charts[ch, 9]), i - int(charts[ch, 11]), mats[ch]
-        u, v = float(k % nu), float(k // nu)
-        x = charts[ch, 0] + u * steps[ch, 0] + v * steps[ch, 3]
-        y = charts[ch, 1] + u * steps[ch, 1] + v * steps[ch, 4]
-        z = charts[ch, 2] + u * steps[ch, 2] + v * steps[ch, 5]
+        nu, k, m, h = int(charts[ch, 10]), i - int(charts[ch, 12]), mats[ch], 1.0 / charts[ch, 9]
+        u, v = h * (k % nu), h * (k // nu)
+        x = charts[ch, 0] + u * charts[ch, 3] + v * charts[ch, 6]
+        y = charts[ch, 1] + u * charts[ch, 4] + v * charts[ch, 7]
+        z = charts[ch, 2] + u * charts[ch, 5] + v * charts[ch, 8]
         a, g0, g1, g2 = fbm(x, y, z, table[m, 5], octaves, np.uint64(m * 16 + 1))
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = a, g0, g1, g2
+        out[i, 0] = a
+        out[i, 1] = g0 * charts[ch, 3] + g1 * charts[ch, 4] + g2 * charts[ch, 5]
+        out[i, 2] = g0 * charts[ch, 6] + g1 * charts[ch, 7] + g2 * charts[ch, 8]
 
 
 @njit(cache=True, inline="always")
-def _texel(p0, p1, p2, ch, texels):
-    """The baked fBm (:mod:`rpo.renderer.texture`) at a point: bilinear over chart row ``ch``."""
-    d0, d1, d2 = p0 - ch[0], p1 - ch[1], p2 - ch[2]
-    s, t = d0 * ch[3] + d1 * ch[4] + d2 * ch[5], d0 * ch[6] + d1 * ch[7] + d2 * ch[8]
-    nu, nv = int(ch[9]), int(ch[10])
+def _texel(p0, p1, p2, charts, ch, texels):
+    """The baked fBm at a point of chart ``ch``: value and tangential gradient in {T}, bilinear.
+
+    ``texels`` (N, 3) int16 in units of :data:`TEXEL_VALUE` and :data:`TEXEL_GRADIENT`:
+    6 bytes a texel, as the lookups are bound by memory traffic, not arithmetic.
+    """
+    d0, d1, d2 = p0 - charts[ch, 0], p1 - charts[ch, 1], p2 - charts[ch, 2]
+    s = (d0 * charts[ch, 3] + d1 * charts[ch, 4] + d2 * charts[ch, 5]) * charts[ch, 9]
+    t = (d0 * charts[ch, 6] + d1 * charts[ch, 7] + d2 * charts[ch, 8]) * charts[ch, 9]
+    nu, nv = int(charts[ch, 10]), int(charts[ch, 11])
     i, j = min(max(int(math.floor(s)), 0), nu - 2), min(max(int(math.floor(t)), 0), nv - 2)
     fs, ft = min(max(s - i, 0.0), 1.0), min(max(t - j, 0.0), 1.0)
-    k = int(ch[11]) + j * nu + i
+    k = int(charts[ch, 12]) + j * nu + i
     w00, w10, w01, w11 = (1.0 - fs) * (1.0 - ft), fs * (1.0 - ft), (1.0 - fs) * ft, fs * ft
-    return (w00 * texels[k, 0] + w10 * texels[k + 1, 0] + w01 * texels[k + nu, 0] + w11 * texels[k + nu + 1, 0],
-            w00 * texels[k, 1] + w10 * texels[k + 1, 1] + w01 * texels[k + nu, 1] + w11 * texels[k + nu + 1, 1],
-            w00 * texels[k, 2] + w10 * texels[k + 1, 2] + w01 * texels[k + nu, 2] + w11 * texels[k + nu + 1, 2],
-            w00 * texels[k, 3] + w10 * texels[k + 1, 3] + w01 * texels[k + nu, 3] + w11 * texels[k + nu + 1, 3])
+    a = w00 * texels[k, 0] + w10 * texels[k + 1, 0] + w01 * texels[k + nu, 0] + w11 * texels[k + nu + 1, 0]
+    ga = w00 * texels[k, 1] + w10 * texels[k + 1, 1] + w01 * texels[k + nu, 1] + w11 * texels[k + nu + 1, 1]
+    gb = w00 * texels[k, 2] + w10 * texels[k + 1, 2] + w01 * texels[k + nu, 2] + w11 * texels[k + nu + 1, 2]
+    a, ga, gb = a * TEXEL_VALUE, ga * TEXEL_GRADIENT, gb * TEXEL_GRADIENT
+    return (a, ga * charts[ch, 3] + gb * charts[ch, 6], ga * charts[ch, 4] + gb * charts[ch, 7],
+            ga * charts[ch, 5] + gb * charts[ch, 8])
 
 
 #: Solar-cell grid: cell pitch [1/m] (0.25 m cells) and bright-gap fraction of a pitch.
@@ -280,11 +298,8 @@ def _shade(depth, fbuf, lit, R_Tcam, o_T, intr, face_n, face_mat, table, tex, su
             # wrinkles: tilt the normal by the tangential part of an fBm gradient
             # one fBm serves both: its gradient wrinkles the normal, its value mottles the albedo
             # (baked per face, rpo.renderer.texture: 3 octaves of hashed noise per pixel cost 2/3 of shade)
-            a, g0, g1, g2 = _texel(p0, p1, p2, charts[face_chart[f]], texels)
-            gn = g0 * n0 + g1 * n1 + g2 * n2
-            m0 = n0 - wrinkle * (g0 - gn * n0)
-            m1 = n1 - wrinkle * (g1 - gn * n1)
-            m2 = n2 - wrinkle * (g2 - gn * n2)
+            a, g0, g1, g2 = _texel(p0, p1, p2, charts, face_chart[f], texels)  # g: tangential already
+            m0, m1, m2 = n0 - wrinkle * g0, n1 - wrinkle * g1, n2 - wrinkle * g2
             mn = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
             m0, m1, m2 = m0 / mn, m1 / mn, m2 / mn
             alb = albedo * max(0.0, 1.0 + mottle * a)

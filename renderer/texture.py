@@ -6,7 +6,8 @@ per pixel it was most of the shading cost (3 octaves of 8 hashed lattice
 corners). Here it is sampled once, at start-up, on a square grid in the plane
 of each group of coplanar faces of one material (a *chart*: one per box side
 of the default target), and the shader reads it back by bilinear
-interpolation of the value and the 3-D gradient (:func:`bake`). The grid
+interpolation of the value and the gradient along the chart (:func:`bake`;
+its normal part never mattered: the shader tilts normals by the tangential one). The grid
 has :data:`TEXELS_PER_CELL` texels across the finest octave's lattice cell:
 the interpolated texture differs from the exact one by a few per cent of its
 amplitude (``tests/renderer/test_texture.py``), far below what the 8-bit
@@ -43,13 +44,14 @@ class BakedTexture:
     ----------
     face_chart : (F,) int32 ndarray
         Chart of each face.
-    charts : (C, 12) float64 ndarray
-        Per chart: origin in {T} [m] (texel (0, 0)), the two in-plane axes
-        scaled to texels per metre, then ``nu``, ``nv`` (texels per row and
+    charts : (C, 13) float64 ndarray
+        Per chart: origin in {T} [m] (texel (0, 0)), the two in-plane unit
+        axes, texels per metre, then ``nu``, ``nv`` (texels per row and
         column) and the offset of its first texel in ``texels``.
-    texels : (N, 4) float32 ndarray
-        fBm value and gradient (x, y, z in {T}, units of 1/frequency) per texel,
-        row ``v`` of a chart after row ``v - 1``.
+    texels : (N, 3) int16 ndarray
+        fBm value and gradient along the two axes (units of 1/frequency), in
+        steps of ``kernels.TEXEL_VALUE`` and ``kernels.TEXEL_GRADIENT``, row
+        ``v`` of a chart after row ``v - 1``.
     """
 
     face_chart: np.ndarray
@@ -98,7 +100,7 @@ def bake(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, material:
         Surface id per face (row of ``table``).
     table : (M, 6) ndarray
         :data:`rpo.renderer.materials.TABLE` (column 5: fBm frequency [1/m]).
-    texels : (N, 4) float32 ndarray, optional
+    texels : (N, 3) int16 ndarray, optional
         Texels of an earlier bake of the same inputs (:func:`cached_bake`):
         used as they are when their shape fits the charts, else baked afresh.
 
@@ -110,22 +112,23 @@ def bake(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, material:
     coarse = 1.0
     for _ in range(2):  # a second pass with coarser texels where a large mesh would exceed MAX_TEXELS
         face_chart = np.full(len(faces), -1, np.int32)
-        charts, steps, mats, total = [], [], [], 0
+        charts, mats, total = [], [], 0
         for (m, *_), group in groups:
             h = coarse / (table[m, 5] * 2 ** (OCTAVES - 1) * TEXELS_PER_CELL)  # texel spacing [m]
             origin, nu, nv, axes = _chart(vertices[faces[group]].reshape(-1, 3), normals[group[0]], h)
             face_chart[group] = len(charts)
-            charts.append(np.concatenate([origin, axes[0] / h, axes[1] / h, [nu, nv, total]]))
-            steps.append(np.concatenate([axes[0] * h, axes[1] * h]))
+            charts.append(np.concatenate([origin, axes[0], axes[1], [1.0 / h, nu, nv, total]]))
             mats.append(m)
             total += nu * nv
         if total <= MAX_TEXELS:
             break
         coarse *= 1.05 * np.sqrt(total / MAX_TEXELS)
-    charts = np.array(charts, np.float64).reshape(-1, 12)
-    if texels is None or texels.shape != (total, 4) or texels.dtype != np.float32:
-        texels = np.empty((total, 4), np.float32)
-        kernels().bake(charts, np.array(steps).reshape(-1, 6), np.array(mats, np.int64), table, OCTAVES, texels)
+    charts = np.array(charts, np.float64).reshape(-1, 13)
+    if texels is None or texels.shape != (total, 3) or texels.dtype != np.int16:
+        k = kernels()
+        exact = np.empty((total, 3), np.float64)
+        k.bake(charts, np.array(mats, np.int64), table, OCTAVES, exact)
+        texels = np.rint(exact / [k.TEXEL_VALUE, k.TEXEL_GRADIENT, k.TEXEL_GRADIENT]).astype(np.int16)
     return BakedTexture(face_chart, charts, texels)
 
 
