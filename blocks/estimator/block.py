@@ -150,7 +150,7 @@ class VisionEstimatorBlock(Block):
             m = self.pending.pop(0)
             verdict = self.fusion.fuse(m)
             self.track.on_fused(m.kind, verdict.reliable, verdict.reason, verdict.initialised)
-            self.last_measurement, self.reliable, self.images = m, verdict.reliable, self.images + 1
+            self.last_measurement, self.reliable, self.images = m, verdict.labelled, self.images + 1
             self.last_reason = verdict.reason
 
     def _hold_inputs(self, u: dict[str, Any]) -> bool:

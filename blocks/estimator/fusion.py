@@ -22,7 +22,7 @@ filter, not the images, is then presumed lost).
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg import block_diag
@@ -31,7 +31,7 @@ from scipy.spatial.transform import Rotation
 from rpo.blocks.estimator.ekf import AttitudeFilter, PositionFilter
 from rpo.blocks.estimator.measurement import ImageMeasurement
 from rpo.blocks.estimator.models import propagate_attitude
-from rpo.blocks.estimator.reliability import Classification, ReliabilityConfig, classify_gate
+from rpo.blocks.estimator.reliability import Classification, ReliabilityConfig, classify_gate, is_trusted
 from rpo.blocks.frames import canonical, dcm
 
 
@@ -61,9 +61,33 @@ class FusionConfig:
     reference_range: float = 20.0
 
     def R_att_at(self, r_CT_C: np.ndarray) -> np.ndarray:
-        """ICP attitude noise covariance for a measurement at ``r_CT_C`` [rad^2] (grows as range^2)."""
+        """ICP attitude noise covariance for a measurement at ``r_CT_C`` [rad^2].
+
+        Beyond ``reference_range`` the standard deviation grows as range^2.5
+        (variance range^5): measured against the renderer's ground truth, ICP's
+        attitude error per axis on the default target is 0.73 deg RMS at 20 m,
+        1.1 at 25 m, 1.4 at 30 m, 2.5 at 35 m and 5 at 40 m (40 random poses each,
+        prediction 1.5 deg off); range^2 (0.86 deg at 20 m -> 3.4 deg at 40 m)
+        understated it beyond 35 m, and an understated R makes the NIS gate
+        and the reliability label overconfident.
+        """
         rho = float(np.linalg.norm(r_CT_C)) / self.reference_range
-        return self.R_att * rho**4 if self.sigma_r_K is not None and rho > 1.0 else self.R_att
+        return self.R_att * rho**5 if self.sigma_r_K is not None and rho > 1.0 else self.R_att
+
+    def R_att_for(self, m: ImageMeasurement) -> np.ndarray:
+        """Attitude noise covariance of one measurement [rad^2] in {T}.
+
+        The fit's own covariance (``m.R_att``, from its point-to-plane
+        Hessian, :mod:`rpo.blocks.estimator.fit_covariance`) with every
+        eigenvalue raised to at least ``R_att``'s (the configured noise up to
+        ``reference_range``, which also holds the chaser's attitude knowledge
+        error); without one, the range law :meth:`R_att_at`.
+        """
+        if m.R_att is None or not np.all(np.isfinite(m.R_att)):
+            return self.R_att_at(m.r_CT_C)
+        lam, V = np.linalg.eigh(m.R_att)
+        lam = np.maximum(lam, float(np.linalg.eigvalsh(self.R_att).min()))
+        return (V * lam) @ V.T
 
     def R_r_C_at(self, r_CT_C: np.ndarray) -> np.ndarray:
         """ICP position noise covariance in {C} for a measurement at ``r_CT_C`` [m^2]."""
@@ -240,7 +264,7 @@ class Fusion:
         else:
             R_r = self.cfg.R_r_C_at(m.r_CT_C)
             ip = self.pos.innovation(m.r_CT_C, D_CH, R_r)
-            R_a = self.cfg.R_att_at(m.r_CT_C)
+            R_a = self.cfg.R_att_for(m)
             ia = self.att.innovation(q_TI, R_a)
             verdict = classify_gate(ip.nis, ia.nis, self.cfg.reliability)
             if not verdict.reliable:
@@ -257,6 +281,8 @@ class Fusion:
                 self.pos.update(m.r_CT_C, D_CH, R_r)
                 self.att.update(q_TI, R_a)
                 self.rejections = 0
+        # the label: the estimate after this fusion is trusted within the confidence bound
+        verdict = replace(verdict, trusted=is_trusted(self.att.P[:3, :3], self.cfg.reliability))
         self._replay(m.t_capture, k)
         return verdict
 
@@ -273,7 +299,7 @@ class Fusion:
         now = (self.pos.snapshot(), self.att.snapshot())
         self._go_to(m.t_capture, k)
         ip = self.pos.innovation(m.r_CT_C, _D_CH(q_CI, q_HI), self.cfg.R_r_C_at(m.r_CT_C))
-        ia = self.att.innovation(q_TI, self.cfg.R_att_at(m.r_CT_C))
+        ia = self.att.innovation(q_TI, self.cfg.R_att_for(m))
         self.pos.restore(now[0])
         self.att.restore(now[1])
         return classify_gate(ip.nis, ia.nis, self.cfg.reliability).reliable
@@ -285,7 +311,7 @@ class Fusion:
             omega = rate_from_fix(self.fix[1], q_TI, dt, self.cfg.I_T)
             # two attitude measurements dt apart: their difference's noise over dt (2 R / dt^2),
             # doubled for the correlation with the attitude at the second one, left out here
-            P_ww = 4.0 * self.cfg.R_att_at(m.r_CT_C) / dt**2
+            P_ww = 4.0 * self.cfg.R_att_for(m) / dt**2
             v, P_vv = (self.pos.x[3:], self.pos.P[3:, 3:]) if running else (self.cfg.v_TC_H0,
                                                                              self.cfg.sigma_v0**2 * np.eye(3))
             return v, P_vv, omega, P_ww
@@ -299,7 +325,7 @@ class Fusion:
         v, P_vv, omega, P_ww = rates if rates is not None else (
             c.v_TC_H0, c.sigma_v0**2 * np.eye(3), c.omega_IT_T0, c.sigma_omega0**2 * np.eye(3))
         self.pos.initialize(-D_CH.T @ m.r_CT_C, np.array(v, float), block_diag(P_r, P_vv))
-        self.att.initialize(q_TI, np.array(omega, float), block_diag(c.R_att_at(m.r_CT_C), P_ww))
+        self.att.initialize(q_TI, np.array(omega, float), block_diag(c.R_att_for(m), P_ww))
         self.initialized = True
         self.rejections = 0
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from rpo.blocks.errors import PortError
 from rpo.blocks.estimator.acquisition import Acquisition, AcquisitionConfig
+from rpo.blocks.estimator.fit_covariance import fit_attitude_covariance
 from rpo.blocks.estimator.front_surface import FrontSurface, FrontSurfaceModel
 from rpo.blocks.estimator.icp import IcpConfig, IcpResult
 from rpo.blocks.estimator.registration import register
@@ -54,6 +55,10 @@ class ImageMeasurement:
         How it was measured: ``"track"`` (from the prediction), ``"acquire"``
         (global acquisition) or ``"rate"`` (acquired to fix the rate,
         :mod:`rpo.blocks.estimator.track`).
+    R_att : (3, 3) ndarray or None
+        The fit's attitude noise covariance in {T} [rad^2] from its
+        point-to-plane Hessian (:mod:`rpo.blocks.estimator.fit_covariance`);
+        None when not ok or not available (the filters then use their range law).
     """
 
     t_capture: float
@@ -67,6 +72,7 @@ class ImageMeasurement:
     residual: float = float("nan")
     timings_ms: dict = field(default_factory=dict)
     kind: str = "track"
+    R_att: np.ndarray | None = None
 
 
 class MeasurementPipeline:
@@ -173,11 +179,15 @@ class MeasurementPipeline:
         if st.n_points == 0:
             return failed("no stereo points (empty or untextured image)", **counts)
         with _stopwatch(ms, "icp"):
-            res = self.register_points(st.points_C, q0, r0, surf)
-        verdict = classify_icp(res.ok, res.reason, res.n_used, res.residual, self.reliability,
-                               float(np.linalg.norm(res.r_CT_C)))
+            res, front = register(st.points_C, self.front, self.rig, q0, r0, self.icp_config,
+                                  self.n_model_points, passes=2, first_front=surf)
+            verdict = classify_icp(res.ok, res.reason, res.n_used, res.residual, self.reliability,
+                                   float(np.linalg.norm(res.r_CT_C)))
+            R_att = fit_attitude_covariance(st.points_C, res.q_TC, res.r_CT_C, front.points_T, front.normals_T,
+                                            self.icp_config) if verdict.reliable else None
         return ImageMeasurement(t_capture, verdict.reliable, verdict.reason, res.r_CT_C.copy(), res.q_TC.copy(),
-                                iterations=res.iterations, residual=float(res.residual), timings_ms=ms, **counts)
+                                iterations=res.iterations, residual=float(res.residual), timings_ms=ms, R_att=R_att,
+                                **counts)
 
     def front_surface(self, q_TC: np.ndarray, r_CT_C: np.ndarray) -> FrontSurface:
         """Model points visible from the camera at a pose.

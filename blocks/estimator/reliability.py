@@ -14,12 +14,24 @@ check below passes, in this order (the first failure names the reason):
 Checks 1-4 are the paper's reliable/unreliable classification (Fig. 8); the
 gate (5) rejects ICP solutions that converged to a wrong local minimum far
 from the prediction. An unreliable measurement is not fused: the filters coast.
+
+A measurement that passed every check is fused, but it is *labelled*
+reliable (output ``meas_reliable``) only when the estimate after it is
+trusted (:func:`is_trusted`): with the attitude error covariance ``P`` after
+the fusion, ``lambda_max(P) chi2_3(p) <= confidence_deg^2``. As
+``|e|^2 <= lambda_max(P) e^T P^-1 e`` and ``e^T P^-1 e`` is chi-square with
+3 dof for a consistent filter, a labelled estimate is more than
+``confidence_deg`` off with probability below ``1 - p``. A fix that
+initialises the filters at 35 m (ICP noise ~2.5 deg per axis) is fused but
+not labelled; it is labelled once enough images have been averaged. The
+track state follows fusion, not the label.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 from scipy.special import gammaincinv  # chi2.ppf's own formula: scipy.stats costs ~0.4 s of start-up
 
 
@@ -39,12 +51,20 @@ class ReliabilityConfig:
         Range at which ``max_residual`` holds [m]; beyond it the limit grows
         in proportion to the range (stereo depth noise grows as range^2, the
         lateral as range: the residual mixes both).
+    confidence_deg : float
+        Largest attitude error of a labelled-reliable estimate [deg] (issue
+        11's false-reliable bound, 5 deg).
+    confidence_probability : float
+        Probability, in (0, 1), with which a labelled estimate is within
+        ``confidence_deg`` (issue 11: at most 0.5 % false reliable).
     """
 
     min_points: int = 100
     max_residual: float = 0.2
     gate_probability: float = 0.999
     reference_range: float = 20.0
+    confidence_deg: float = 5.0
+    confidence_probability: float = 0.995
 
     def residual_limit(self, range_m: float | None = None) -> float:
         """Largest accepted ICP RMS residual at a range [m] (``max_residual`` up to ``reference_range``)."""
@@ -55,6 +75,10 @@ class ReliabilityConfig:
     def __post_init__(self) -> None:
         if not 0.0 < self.gate_probability < 1.0:
             raise ValueError(f"gate_probability must be in (0, 1), got {self.gate_probability}")
+        if not 0.0 < self.confidence_probability < 1.0:
+            raise ValueError(f"confidence_probability must be in (0, 1), got {self.confidence_probability}")
+        if not self.confidence_deg > 0.0:
+            raise ValueError(f"confidence_deg must be > 0 deg, got {self.confidence_deg}")
 
 
 def gate_threshold(probability: float, dof: int = 3) -> float:
@@ -66,9 +90,15 @@ def gate_threshold(probability: float, dof: int = 3) -> float:
 class Classification:
     """Outcome of the classification of one image's measurement."""
 
-    reliable: bool
+    reliable: bool  #: passed every check and was fused (the track state follows this)
     reason: str  #: "ok" or the first failed check
     initialised: bool = False  #: the filters were (re)initialised from it
+    trusted: bool = True  #: the estimate after it is within the confidence bound (:func:`is_trusted`)
+
+    @property
+    def labelled(self) -> bool:
+        """The ``meas_reliable`` label: fused and trusted."""
+        return self.reliable and self.trusted
 
 
 def classify_icp(ok: bool, reason: str, n_used: int, residual: float,
@@ -109,3 +139,24 @@ def classify_gate(nis_position: float, nis_attitude: float, config: ReliabilityC
     if not nis_attitude <= limit:
         return Classification(False, f"attitude gate: NIS {nis_attitude:.3g} > {limit:.3g}")
     return Classification(True, "ok")
+
+
+def is_trusted(P_att: np.ndarray, config: ReliabilityConfig) -> bool:
+    """Whether an attitude estimate is within ``confidence_deg`` at ``confidence_probability``.
+
+    Parameters
+    ----------
+    P_att : (3, 3) ndarray
+        Attitude error covariance of the estimate [rad^2] (any frame).
+    config : ReliabilityConfig
+        The bound and its probability.
+
+    Returns
+    -------
+    bool
+        ``lambda_max(P_att) chi2_3(p) <= confidence^2`` (module docstring); False for
+        a non-finite covariance.
+    """
+    lam = float(np.max(np.linalg.eigvalsh(0.5 * (P_att + P_att.T)))) if np.all(np.isfinite(P_att)) else np.inf
+    bound = np.radians(config.confidence_deg) ** 2
+    return bool(lam * gate_threshold(config.confidence_probability, 3) <= bound)
