@@ -1,4 +1,4 @@
-"""The estimator imports without scipy.stats (start-up, issue 13), with the same numbers."""
+"""The estimator imports without scipy.stats and scipy.ndimage (start-up, issue 13), with the same numbers."""
 
 from __future__ import annotations
 
@@ -22,14 +22,18 @@ def test_estimator_block_imports_without_scipy_stats():
     mods = _modules_after("import rpo.blocks.estimator.block")
     assert "filterpy.kalman" in mods  # filterpy's filters are still the ones used
     assert "scipy.stats" not in mods
-    assert "filterpy.stats" not in mods
+    assert "scipy.ndimage" not in mods
 
 
-def test_filterpy_stats_is_the_real_module_afterwards():
-    # the placeholder left sys.modules: a later import loads filterpy's own module
-    mods = _modules_after("import rpo.blocks.estimator.ekf\nimport filterpy.stats\n"
-                          "assert hasattr(filterpy.stats, 'multivariate_gaussian'), filterpy.stats")
-    assert "scipy.stats" in mods
+@pytest.mark.parametrize("code", [
+    "import filterpy.stats\nassert filterpy.stats.multivariate_gaussian.__module__ == 'filterpy.stats.stats'",
+    "import filterpy\nassert filterpy.stats.norm_cdf.__module__ == 'filterpy.stats.stats'",  # as an attribute
+    "from filterpy.discrete_bayes import predict\nassert predict.__module__ == 'filterpy.discrete_bayes.discrete_bayes'",
+])
+def test_deferred_filterpy_modules_are_the_real_ones_afterwards(code):
+    # the placeholders are gone: filterpy's own modules load on first use, with what they import
+    mods = _modules_after("import rpo.blocks.estimator.ekf\n" + code)
+    assert ("scipy.stats" if "stats" in code else "scipy.ndimage") in mods
 
 
 def test_kalman_filter_log_likelihood_is_filterpys():
