@@ -294,22 +294,14 @@ class FlatOutputs(dict):
     its real outputs into one array: ``flat`` holds every real output element
     in the order of ``spec.outputs``. The output check then sums ``flat`` once
     and the FMU wrapper reads it with one ``tolist`` (per port, both cost ~10
-    us a step for the dynamics' 16 ports). Setting an item drops ``flat``:
-    it would no longer say what the mapping holds.
-
-    Parameters
-    ----------
-    flat : (n,) ndarray
-        Every real output element, in the spec's order.
-    values : mapping
-        Outputs by port name, each real port a view of ``flat``.
+    us a step for the dynamics' 16 ports). Built as a dict (``dict``'s own
+    constructor: no Python-level ``__init__`` on the hot path), then ``flat``
+    set: ``y = FlatOutputs(pairs); y.flat = array``, each real port's value a
+    view of ``array``. Setting an item drops ``flat``: it would no longer say
+    what the mapping holds.
     """
 
-    __slots__ = ("flat",)
-
-    def __init__(self, flat: np.ndarray, values: Mapping[str, Any]) -> None:
-        super().__init__(values)
-        self.flat: np.ndarray | None = flat
+    __slots__ = ("flat",)  # unset reads as absent: getattr(y, "flat", None) is None
 
     def __setitem__(self, key: str, value: Any) -> None:
         self.flat = None

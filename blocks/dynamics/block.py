@@ -84,7 +84,7 @@ class DynamicsBlock(Block):
         self._F_scale = tuple(p["thrust_scale"].tolist())
         self._T_max = tuple(p["wheel_torque_max"].tolist())
         self._h_max = tuple(p["wheel_h_max"].tolist())
-        self.x: tuple[float, ...] = ()
+        self._x = np.empty(0)  # the state (propagator layout), one float64 array between steps
 
     # -- Block contract ---------------------------------------------------
     def initialize(self, t0: float, u: Mapping[str, Any]) -> dict[str, Any]:
@@ -97,8 +97,8 @@ class DynamicsBlock(Block):
         dr, dv = hill_to_inertial(p["r_TC_H0"], p["v_TC_H0"], D_HI, np.array(w_IH))
         q_TI = frames.compose(frames.canonical(p["q_TH0"]), frames.quat(D_HI))
         q_CI = frames.compose(frames.canonical(p["q_CT0"]), q_TI)
-        self.x = tuple(np.concatenate([r_T, v_T, dr, dv, q_TI, p["omega_IT_T0"], q_CI,
-                                       p["omega_IC_C0"], p["h_wheels_C0"]]).tolist())
+        self._x = np.concatenate([r_T, v_T, dr, dv, q_TI, p["omega_IT_T0"], q_CI,
+                                  p["omega_IC_C0"], p["h_wheels_C0"]]).astype(float)
         sun_I = D_HI.T @ (p["sun_H0"] / np.linalg.norm(p["sun_H0"]))
         self._sun_I = tuple(sun_I.tolist())
         self._sun_arr = np.array(self._sun_I)
@@ -127,21 +127,29 @@ class DynamicsBlock(Block):
         # a thruster's scale error scales its limit too: clip to the nominal limit, then scale
         # (x * 1.0 is exact, so the default is bit-identical to no scale factor)
         F = scale_force(saturate_force(F_cmd, self._F_max), self._F_scale)
-        x, h_max, rk4_step, prm, F_arr = self.x, self._h_max, self._k.rk4_step, self._prm, np.array(F)
+        x, h_max, rk4_step, prm, F_arr = self._x, self._h_max, self._k.rk4_step, self._prm, np.array(F)
+        h_w = x[26:29].tolist()  # the wheel momenta as floats (the state stays one array)
         taus = []
         for _ in range(n):
-            tau = wheel_torque(T_cmd, x[26:29], self._T_max, h_max, h)
+            tau = wheel_torque(T_cmd, h_w, self._T_max, h_max, h)
             # propagator.rk4_step compiled (kernels.py): the same bits, ~1/10 of the time
-            x = tuple(rk4_step(np.array(x), h, prm, F_arr, np.array(tau)).tolist())
-            if abs(x[26]) > h_max[0] or abs(x[27]) > h_max[1] or abs(x[28]) > h_max[2]:
+            x = rk4_step(x, h, prm, F_arr, np.array(tau))
+            h_w = x[26:29].tolist()
+            if abs(h_w[0]) > h_max[0] or abs(h_w[1]) > h_max[1] or abs(h_w[2]) > h_max[2]:
                 # the limit is met exactly in exact arithmetic; clip the rounding
-                x = x[:26] + tuple(min(max(v, -hm), hm) for v, hm in zip(x[26:29], h_max))
+                h_w = [min(max(v, -hm), hm) for v, hm in zip(h_w, h_max)]
+                x[26:29] = h_w  # x is the kernel's fresh array
             taus.append(tau)
-        self.x = x
+        self._x = x
         tau_mean = taus[0] if n == 1 else tuple(sum(c) / n for c in zip(*taus))
         return self._outputs(F, tau_mean)
 
     # -- absolute states (for tests and plots) ------------------------------
+    @property
+    def x(self) -> tuple[float, ...]:
+        """The state, 29 floats in the ``propagator`` layout."""
+        return tuple(self._x.tolist())
+
     @property
     def r_T_I(self) -> np.ndarray:
         """Target position in {I} [m], (3,)."""
@@ -167,14 +175,17 @@ class DynamicsBlock(Block):
         return j2_acceleration(*r_T) if self.model.j2_on else ZERO3
 
     def _outputs(self, F: tuple, tau: tuple) -> dict[str, Any]:
-        x = self.x
+        x = self._x
         # the Hill frame, rotations and quaternions compiled (kernels.outputs: the same
         # operations as orbit.hill_frame and rotation_kernels); the gyro's noise stays here
-        tail = np.array((*self.gyro.measure(x[23:26]), *x[26:29], *F, *tau))
+        w_C_h = x[23:29].tolist()
+        tail = np.array((*self.gyro.measure(w_C_h[0:3]), *w_C_h[3:6], *F, *tau))
         flat = np.empty(52)
-        self._k.outputs(np.array(x), self._prm, self._sun_arr, tail, flat)
+        self._k.outputs(x, self._prm, self._sun_arr, tail, flat)
         # FlatOutputs: the output check and the FMU read the one array, not 16 slices
-        return FlatOutputs(flat, {name: flat[a:b] for name, a, b in _OUTPUT_SLICES})
+        y = FlatOutputs(zip(_OUTPUT_NAMES, map(flat.__getitem__, _OUTPUT_VIEWS)))
+        y.flat = flat
+        return y
 
     def _outputs_python(self, F: tuple, tau: tuple) -> dict[str, Any]:
         """The outputs on Python floats: the reference ``kernels.outputs`` is tested against."""
@@ -209,18 +220,24 @@ def _slices() -> tuple[tuple[str, int, int], ...]:
 
 # the order of the values in _outputs follows SPEC.outputs (a test checks every port)
 _OUTPUT_SLICES = _slices()
+_OUTPUT_NAMES = tuple(name for name, _, _ in _OUTPUT_SLICES)
+_OUTPUT_VIEWS = tuple(slice(a, b) for _, a, b in _OUTPUT_SLICES)
 
 
 def _vec3(u: Mapping[str, Any], name: str, t: float) -> tuple[float, float, float]:
     """Input ``name`` as three finite floats (missing: zeros)."""
     if name not in u:
         return ZERO3
-    try:
-        vals = np.asarray(u[name], dtype=float).reshape(-1).tolist()
-    except (TypeError, ValueError):
-        raise PortError(f"{SPEC.name}.{name} at t={t:.6g} s: expected 3 real values, got {u[name]!r}") from None
+    value = u[name]
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (3,):
+        vals = value.tolist()  # what the FMU wrapper hands over: no asarray/reshape (~1 us)
+    else:
+        try:
+            vals = np.asarray(value, dtype=float).reshape(-1).tolist()
+        except (TypeError, ValueError):
+            raise PortError(f"{SPEC.name}.{name} at t={t:.6g} s: expected 3 real values, got {value!r}") from None
     if len(vals) != 3:
         raise PortError(f"{SPEC.name}.{name} at t={t:.6g} s: expected 3 values, got {len(vals)}")
-    if not all(math.isfinite(v) for v in vals):
+    if not (math.isfinite(vals[0]) and math.isfinite(vals[1]) and math.isfinite(vals[2])):
         raise PortError(f"{SPEC.name}.{name} at t={t:.6g} s: not finite: {vals}")
     return vals[0], vals[1], vals[2]

@@ -14,7 +14,9 @@ SPEC = BlockSpec("two", "test block", outputs=(Port("a", "m", 3, "a vector"), Po
 
 def _outputs(values):
     flat = np.array(values, dtype=float)
-    return FlatOutputs(flat, {"a": flat[0:3], "b": flat[3:4], "ok": True})
+    y = FlatOutputs({"a": flat[0:3], "b": flat[3:4], "ok": True})
+    y.flat = flat
+    return y
 
 
 def test_a_finite_flat_array_passes():
@@ -40,5 +42,11 @@ def test_a_value_replaced_after_creation_drops_flat_and_is_checked(change):
     else:
         y.update(a=np.array([1.0, math.nan, 3.0]))
     assert y.flat is None
+    with pytest.raises(StateError, match=r"output a not finite"):
+        check_outputs(SPEC, y, 1.0, 0.9)
+
+
+def test_without_flat_the_mapping_is_checked_port_by_port():
+    y = FlatOutputs({"a": np.array([1.0, 2.0, math.nan]), "b": 1.0, "ok": True})
     with pytest.raises(StateError, match=r"output a not finite"):
         check_outputs(SPEC, y, 1.0, 0.9)
