@@ -196,10 +196,15 @@ def gap_coverage(g, a, b, w):
         A, B = B, A
     if A < 1e-9:
         return 1.0 if g < w else 0.0
+    s = 0.5 * (A + B)  # the footprint's reach: no gap edge within it, a whole cell or a whole gap
+    if w <= g - s and g + s <= 1.0:
+        return 0.0
+    if 0.0 <= g - s and g + s <= w:
+        return 1.0
     h = math.ceil(0.5 * (A + B)) + 1.0  # whole periods (L is periodic): every argument >= 0
     if B < 1e-4 * A:  # one box: first difference of I
         return (_gap_int1(g + h + 0.5 * A, w) - _gap_int1(g + h - 0.5 * A, w)) / A
-    s, d = 0.5 * (A + B), 0.5 * (A - B)
+    d = 0.5 * (A - B)
     return (_gap_int2(g + h + s, w) - _gap_int2(g + h + d, w) - _gap_int2(g + h - d, w)
             + _gap_int2(g + h - s, w)) / (A * B)
 
