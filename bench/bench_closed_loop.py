@@ -45,12 +45,12 @@ BUDGETS = {"main job wall": 15.0, "render per pair": 20e-3, "controller step": 5
            "CSV writer share": 0.03}
 
 _STARTUP = """
-import time; t0 = time.perf_counter()
+import time; t0, c0 = time.perf_counter(), time.process_time()
 from rpo.systems.library import SYSTEMS
 from rpo.systems.master.slaves import open_slaves
 from rpo.systems.ssp import read_system
 with open_slaves(read_system(SYSTEMS / "proximity.ssd").components):
-    print(time.perf_counter() - t0)
+    print(time.perf_counter() - t0, time.process_time() - c0)
 """
 
 
@@ -72,10 +72,19 @@ def run(name: str, stop: float, observers=()):
                                                  observers=observers))
 
 
-def startup() -> float:
-    """Seconds from a fresh interpreter to the four FMUs instantiated (warm caches)."""
-    out = subprocess.run([sys.executable, "-c", _STARTUP], capture_output=True, text=True, check=True)
-    return float(out.stdout.split()[-1])
+def startup(repeat: int = 3) -> float:
+    """Seconds from a fresh interpreter to the four FMUs instantiated (warm caches), best of ``repeat``.
+
+    Prints the process CPU time beside the wall time: on a loaded machine the
+    wall time is mostly waiting for a core.
+    """
+    runs = []
+    for _ in range(repeat):
+        out = subprocess.run([sys.executable, "-c", _STARTUP], capture_output=True, text=True, check=True)
+        runs.append(tuple(map(float, out.stdout.split()[-2:])))
+    wall, cpu = min(runs)
+    print(f"start-up (best of {repeat}): {wall:.2f} s wall, {min(c for _, c in runs):.2f} s CPU")
+    return wall
 
 
 def main() -> None:
