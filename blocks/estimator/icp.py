@@ -46,7 +46,10 @@ VARIANTS = ("point_to_point", "point_to_plane")
 # registration took 15.4 ms (min of 60) / 32 ms (median) against 11.5 / 20 ms
 # with one, as a query waits for its descheduled half; a campaign that fills
 # every core is the same case. So one thread by default; QUERY_WORKERS = 2 is
-# the lever bench/bench_estimator_cycle.py measures (issue 13.5).
+# the lever bench/bench_estimator_cycle.py measures (issue 13.5). Later, one query alone
+# (1400 points on 1000, load 4-7): 0.47 ms wall at best on one thread, 0.57 ms on two, CPU
+# 0.85 -> 1.17 ms (medians): scipy starts its threads on every call, and on a query this small
+# that costs more than the split saves (docs/performance.md, the estimator between images).
 QUERY_WORKERS = 1
 
 
