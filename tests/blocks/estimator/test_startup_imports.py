@@ -27,8 +27,10 @@ def test_estimator_block_imports_without_scipy_stats():
 
 @pytest.mark.parametrize("code", [
     "import filterpy.stats\nassert filterpy.stats.multivariate_gaussian.__module__ == 'filterpy.stats.stats'",
-    "import filterpy\nassert filterpy.stats.norm_cdf.__module__ == 'filterpy.stats.stats'",  # as an attribute
-    "from filterpy.discrete_bayes import predict\nassert predict.__module__ == 'filterpy.discrete_bayes.discrete_bayes'",
+    # as an attribute of the package
+    "import filterpy\nassert filterpy.stats.norm_cdf.__module__ == 'filterpy.stats.stats'",
+    "from filterpy.discrete_bayes import predict\n"
+    "assert predict.__module__ == 'filterpy.discrete_bayes.discrete_bayes'",
 ])
 def test_deferred_filterpy_modules_are_the_real_ones_afterwards(code):
     # the placeholders are gone: filterpy's own modules load on first use, with what they import
@@ -37,17 +39,22 @@ def test_deferred_filterpy_modules_are_the_real_ones_afterwards(code):
 
 
 def test_kalman_filter_log_likelihood_is_filterpys():
-    from filterpy.stats import logpdf
-
-    from rpo.blocks.estimator._filterpy import KalmanFilter
-
-    kf = KalmanFilter(dim_x=2, dim_z=1)
-    kf.F, kf.H, kf.R = np.array([[1.0, 1.0], [0.0, 1.0]]), np.array([[1.0, 0.0]]), np.array([[0.5]])
-    kf.predict()
-    kf.update(np.array([0.3]))
-    # read through the deferred logpdf; compared with filterpy.stats' own
-    assert kf.log_likelihood == logpdf(x=kf.y, cov=kf.S)
-    assert kf.log_likelihood == pytest.approx(-0.5 * (np.log(2 * np.pi * 3.5) + 0.09 / 3.5))  # S = F P F' + Q + R = 3 + 0.5
+    # in a fresh interpreter, so that the deferred logpdf is the one KalmanFilter calls
+    code = (
+        "import sys, numpy as np\n"
+        "from rpo.blocks.estimator._filterpy import KalmanFilter\n"
+        "kf = KalmanFilter(dim_x=2, dim_z=1)\n"
+        "kf.F, kf.H, kf.R = np.array([[1.0, 1.0], [0.0, 1.0]]), np.array([[1.0, 0.0]]), np.array([[0.5]])\n"
+        "kf.predict(); kf.update(np.array([0.3]))\n"
+        "assert 'scipy.stats' not in sys.modules\n"
+        "ll = kf.log_likelihood\n"
+        "from filterpy.stats import logpdf\n"
+        "print(repr(float(ll)), repr(float(logpdf(x=kf.y, cov=kf.S))))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    ll, ref = (float(x) for x in out.stdout.split())
+    assert ll == ref  # filterpy.stats' own logpdf
+    # S = F P F' + Q + R = 3 + 0.5 (P = Q = I), y = 0.3
+    assert ll == pytest.approx(-0.5 * (np.log(2 * np.pi * 3.5) + 0.09 / 3.5))
 
 
 @pytest.mark.parametrize("dof", [1, 2, 3, 6])
