@@ -98,7 +98,8 @@ class VisionEstimatorBlock(Block):
             R_att=(p["sigma_att_meas"] ** 2 + p["sigma_q_CI"] ** 2) * np.eye(3),
             v_TC_H0=p["v_TC_H0"], omega_IT_T0=p["omega_IT_T0"], sigma_v0=p["sigma_v0"],
             sigma_omega0=p["sigma_omega0"], reliability=rel, max_rejections=p["max_rejections"],
-            history_s=p["latency_s"] + 30.0, sigma_r_K=np.asarray(p["sigma_r_K"], float), D_KC=self.rig.D_KC)
+            history_s=p["latency_s"] + 30.0, sigma_r_K=np.asarray(p["sigma_r_K"], float), D_KC=self.rig.D_KC,
+            use_fit_covariance=bool(p["fit_covariance"]))
         self.q_TC0 = canonical(p["q_TC0"])
 
     # -- block contract -----------------------------------------------------

@@ -59,6 +59,7 @@ class FusionConfig:
     sigma_r_K: np.ndarray | None = None
     D_KC: np.ndarray | None = None
     reference_range: float = 20.0
+    use_fit_covariance: bool = True  #: a measurement's own R_att (False: the range law only)
 
     def R_att_at(self, r_CT_C: np.ndarray) -> np.ndarray:
         """ICP attitude noise covariance for a measurement at ``r_CT_C`` [rad^2].
@@ -83,7 +84,7 @@ class FusionConfig:
         ``reference_range``, which also holds the chaser's attitude knowledge
         error); without one, the range law :meth:`R_att_at`.
         """
-        if m.R_att is None or not np.all(np.isfinite(m.R_att)):
+        if not self.use_fit_covariance or m.R_att is None or not np.all(np.isfinite(m.R_att)):
             return self.R_att_at(m.r_CT_C)
         lam, V = np.linalg.eigh(m.R_att)
         lam = np.maximum(lam, float(np.linalg.eigvalsh(self.R_att).min()))

@@ -64,6 +64,8 @@ SPEC = BlockSpec(
         Param("sigma_r_K", "m", 3, [0.05, 0.05, 0.10],
               "ICP position noise std along x_K, y_K, z_K (z_K = depth)", positive=True),
         Param("sigma_att_meas", "rad", 1, 0.015, "ICP attitude noise std per axis", positive=True),
+        Param("fit_covariance", "1", 1, True, "each fit's attitude noise from its point-to-plane Hessian, at least "
+              "sigma_att_meas (False: sigma_att_meas, grown as range^2.5 beyond 20 m)", kind="boolean"),
         Param("sigma_q_CI", "rad", 1, 1e-4, "chaser attitude knowledge std per axis", lower=0.0),
         Param("q_acc", "m2/s3", 1, 1e-6, "white unmodelled acceleration PSD per axis (position filter)",
               positive=True),

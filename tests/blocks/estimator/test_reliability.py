@@ -11,7 +11,8 @@ from scipy.stats import chi2
 from rpo.blocks.constants import R_E, mean_motion
 from rpo.blocks.estimator.fusion import Fusion, FusionConfig
 from rpo.blocks.estimator.measurement import ImageMeasurement
-from rpo.blocks.estimator.reliability import ReliabilityConfig, classify_gate, classify_icp, gate_threshold
+from rpo.blocks.estimator.reliability import (ReliabilityConfig, classify_gate, classify_icp, gate_threshold,
+                                              is_trusted)
 
 REL = ReliabilityConfig(min_points=100, max_residual=0.2, gate_probability=0.999)
 Q_TC = Rotation.from_euler("xyz", [10, -20, 5], degrees=True).as_quat()
@@ -134,3 +135,77 @@ def test_delayed_fusion_equals_immediate_fusion():
     for k in oa:
         np.testing.assert_allclose(ob[k], oa[k], rtol=1e-9, atol=1e-12)
     assert b.fuse(_meas(-40.0)).reason.startswith("stale")
+
+
+# -- the reliability label: the estimate after a fusion is trusted within 5 deg ----------------
+SIGMA_TRUST = np.radians(5.0) / np.sqrt(chi2.ppf(0.995, 3))  # [rad] largest trusted std: 1.40 deg
+
+
+@pytest.mark.parametrize("scale, trusted", [(0.99, True), (1.01, False)])
+def test_trusted_at_the_chi2_bound_of_the_largest_axis(scale, trusted):
+    # one axis at the bound decides, whatever the others
+    P = np.diag([(scale * SIGMA_TRUST) ** 2, (0.1 * SIGMA_TRUST) ** 2, (0.5 * SIGMA_TRUST) ** 2])
+    R = Rotation.from_euler("xyz", [30, 10, -50], degrees=True).as_matrix()
+    assert is_trusted(R @ P @ R.T, REL) is trusted
+    assert not is_trusted(np.full((3, 3), np.nan), REL)
+
+
+def test_a_trusted_estimate_is_over_5_deg_off_at_most_half_a_percent_of_the_time():
+    # independent check of the bound: errors drawn from the covariance itself
+    P = np.diag([0.99 * SIGMA_TRUST, 0.9 * SIGMA_TRUST, 0.8 * SIGMA_TRUST]) ** 2
+    assert is_trusted(P, REL)
+    e = np.random.default_rng(2).multivariate_normal(np.zeros(3), P, 200_000)
+    assert np.mean(np.degrees(np.linalg.norm(e, axis=1)) > 5.0) <= 0.005
+
+
+def test_initialisation_at_35_m_is_fused_but_not_labelled():
+    # the range law's noise at 35 m is 3.5 deg per axis: the first fix alone cannot be trusted
+    far = _fusion(sigma_r_K=np.array([0.05, 0.05, 0.10]), D_KC=np.eye(3))
+    v = far.fuse(_meas(0.0, r=[0.0, -35.0, 0.0]))
+    assert v.reliable and v.initialised and not v.labelled and far.initialized
+    near = _fusion(sigma_r_K=np.array([0.05, 0.05, 0.10]), D_KC=np.eye(3))
+    assert near.fuse(_meas(0.0)).labelled  # 18.7 m: 0.86 deg per axis
+
+
+def _converged_at_35m(R_att):
+    """A filter that fused 12 error-free fits at 35 m, 5 s apart, target at rest."""
+    f = _fusion()
+    for k in range(12):
+        v = f.fuse(ImageMeasurement(5.0 * k, True, "ok", np.array([0.0, -35.0, 0.0]), Q_TC, 500, 1000, 8, 0.15,
+                                    R_att=R_att))
+        assert v.reliable
+        for j in range(10):
+            f.advance(5.0 * k + 0.5 * j, 0.5)
+    return f
+
+
+def test_a_fit_20_deg_off_is_refused_by_the_gate_at_35_m():
+    R_att = np.radians(2.6) ** 2 * np.eye(3)  # the Hessian covariance of a typical 35 m fit
+    f = _converged_at_35m(R_att)
+    wrong = (Rotation.from_rotvec(np.radians([0.0, 20.0, 0.0])) * Rotation.from_quat(Q_TC)).as_quat()
+    v = f.fuse(ImageMeasurement(60.0, True, "ok", np.array([0.0, -35.0, 0.0]), wrong, 500, 1000, 8, 0.15,
+                                R_att=R_att))
+    assert not v.reliable and not v.labelled and v.reason.startswith("attitude gate")
+
+
+def test_a_fit_5_deg_off_at_35_m_is_fused_with_its_noise_and_the_estimate_stays_trusted():
+    # 5 deg is 2 sigma of a 35 m fit: the gate passes it, the converged filter gives it a small gain
+    R_att = np.radians(2.6) ** 2 * np.eye(3)
+    f = _converged_at_35m(R_att)
+    off = (Rotation.from_rotvec(np.radians([0.0, 5.0, 0.0])) * Rotation.from_quat(Q_TC)).as_quat()
+    v = f.fuse(ImageMeasurement(60.0, True, "ok", np.array([0.0, -35.0, 0.0]), off, 500, 1000, 8, 0.15,
+                                R_att=R_att))
+    assert v.reliable and v.labelled
+    est = f.outputs()["q_TC_est"]  # back through the same held q_CI as the measurement
+    err = np.degrees((Rotation.from_quat(est) * Rotation.from_quat(Q_TC).inv()).magnitude())
+    assert err <= 1.5, err
+
+
+def test_the_fit_covariance_is_floored_at_the_configured_noise():
+    f = _fusion()
+    tiny = np.radians(0.1) ** 2 * np.eye(3)
+    m = ImageMeasurement(0.0, True, "ok", R_CT, Q_TC, 500, 1000, 8, 0.05, R_att=tiny)
+    np.testing.assert_allclose(f.cfg.R_att_for(m), 0.015**2 * np.eye(3), rtol=1e-12)
+    big = np.diag([0.03, 0.01, 0.02]) ** 2
+    m = ImageMeasurement(0.0, True, "ok", R_CT, Q_TC, 500, 1000, 8, 0.05, R_att=big)
+    np.testing.assert_allclose(f.cfg.R_att_for(m), np.diag([0.03, 0.015, 0.02]) ** 2, rtol=1e-12)
