@@ -104,6 +104,13 @@ class BlockFmu(GuardedSlave):
         self._out_index = {vr: i for i, vr in enumerate(self._out_vrs)}
         # the FMI names of each input port, once (Port.fmi_names is a property)
         self._inputs = [(p, tuple(p.fmi_names)) for p in spec.inputs]
+        # every real vector input's elements in one array per step: where each port's view lies
+        self._vector_names = [n for p, names in self._inputs if p.kind == "real" and p.size > 1 for n in names]
+        self._input_plan, a = [], 0
+        for p, names in self._inputs:
+            vector = p.kind == "real" and p.size > 1
+            self._input_plan.append((p, names, slice(a, a + p.size) if vector else None))
+            a += p.size if vector else 0
 
     # -- variable registration ------------------------------------------
     def _register(self, port: Port, causality: Fmi2Causality, variability: Fmi2Variability) -> None:
@@ -333,10 +340,23 @@ class BlockFmu(GuardedSlave):
         return True
 
     def _checked_inputs(self) -> dict[str, Any]:
-        if self.block_class.accepts_bad_inputs:
-            return self._gather(self._inputs)  # the block flags bad values itself
-        # hot path (every step): real vectors go straight from the FMI scalars into one
-        # array each, checked with a single sum; other kinds through blocks.ports.coerce
+        # hot path (every step): every real vector element goes from the FMI scalars into
+        # one fresh array, checked with a single sum, and each port gets its view of it
+        # (one np.array instead of one per port: ~1 us a port); other kinds through
+        # blocks.ports.coerce. A block that accepts bad inputs flags them itself.
+        values, accepts_bad = self._values, self.block_class.accepts_bad_inputs
+        flat = np.array([values[n] for n in self._vector_names], dtype=float)
+        if not accepts_bad and not math.isfinite(flat.sum()):
+            return self._checked_by_port()  # NaN or inf (or an overflowing sum): say which port
+        out = {}
+        for port, names, view in self._input_plan:
+            if view is not None:
+                out[port.name] = flat[view]
+            else:
+                out[port.name] = values[names[0]] if accepts_bad else coerce(port, values[names[0]])
+        return out
+
+    def _checked_by_port(self) -> dict[str, Any]:
         values, out = self._values, {}
         for port, names in self._inputs:
             if port.kind == "real" and port.size > 1:

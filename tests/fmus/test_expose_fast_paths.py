@@ -86,3 +86,31 @@ def test_a_plain_mapping_and_flat_outputs_flatten_alike(dynamics):
     flat = dynamics._flatten()
     dynamics._out, dynamics._flat = {k: np.array(v) for k, v in y.items()}, None
     assert dynamics._flatten() == flat
+
+
+def test_inputs_reach_the_block_as_set_each_port_its_own_values(dynamics):
+    dynamics.set_real([dynamics._by_name(n).value_reference for n in ("F_C[3]", "T_C[1]")], [0.03, -1e-4])
+    u = dynamics._checked_inputs()
+    np.testing.assert_array_equal(u["F_C"], [0.02, 0.0, 0.03])
+    np.testing.assert_array_equal(u["T_C"], [-1e-4, 0.0, 0.0])
+    u["F_C"][:] = 5.0  # a block writing into one input does not touch another
+    np.testing.assert_array_equal(u["T_C"], [-1e-4, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_a_bad_input_element_is_refused_naming_its_port(dynamics, bad):
+    dynamics.set_real([dynamics._by_name("T_C[2]").value_reference], [bad])
+    assert dynamics.do_step(0.1, 0.1) is False
+    assert any("T_C: not finite" in m.msg for m in dynamics.log_queue)
+    assert not any("F_C" in m.msg for m in dynamics.log_queue)
+
+
+def test_a_block_that_accepts_bad_inputs_gets_them_as_they_are():
+    from rpo.fmus.rpo_controller_fmu import RpoController
+
+    fmu = _started(RpoController, "ctl")
+    fmu.set_real([fmu._by_name("r_CT_C[2]").value_reference], [float("nan")])
+    u = fmu._checked_inputs()
+    assert np.isnan(u["r_CT_C"][1]) and u["r_CT_C"][0] == 0.0 and u["r_CT_C"][2] == 0.0
+    assert u["est_valid"] is True and u["q_TC"].tolist() == [0.0, 0.0, 0.0, 1.0]
+    assert fmu.do_step(0.0, 0.1) is True  # the controller flags it and coasts (safe mode)
