@@ -17,7 +17,14 @@ Acquisition searches instead:
    explains only part of the points scores badly.
 4. The best ``n_refine`` distinct poses are **refined** by the tracking
    ICP (two passes, front surface refreshed) and scored again.
-5. **Ambiguity rule**: the best pose is returned only if the best *distinct*
+5. **Symmetry competitors**: a box-like bus seen at close range, with the
+   paddle and antenna out of view, looks the same turned by 90 or 180 deg
+   about a body axis. Such a twin need not be among the refined poses (the
+   coarse stage keeps only the best few), and then nothing competes with a
+   wrong pose. So the best refined pose is turned by the 23 rotations of a
+   box (the octahedral group about the {T} axes), each turn gets the coarse
+   ICP, and the best ``n_twins`` distinct ones are refined and scored too.
+6. **Ambiguity rule**: the best pose is returned only if the best *distinct*
    competitor (more than ``distinct_deg`` away) scores at least
    ``ambiguity_ratio`` times worse; otherwise the view is reported ambiguous
    (a near-symmetric view), never as a confident pose.
@@ -45,6 +52,8 @@ from rpo.blocks.frames import canonical, dcm
 __all__ = ["Acquisition", "AcquisitionConfig", "AcquisitionResult", "hypotheses"]
 
 _GROUP = Rotation.create_group("I")  # 60 rotations, built once
+_BOX = [g for g in Rotation.create_group("O") if g.magnitude() > 1e-9]  # a box's 23 turns in {T}
+_SLIDES = 5  # translation-only steps per hypothesis before its coarse ICP (close range: +5 of 40 right)
 
 
 @dataclass(frozen=True)
@@ -70,6 +79,8 @@ class AcquisitionConfig:
         Poses closer than this in attitude are the same hypothesis [deg].
     coarse_samples : int
         Model surface samples of the coarse stage's sparse model.
+    n_twins : int
+        Symmetry competitors of the best pose refined (0: none).
     """
 
     n_points: int = 300
@@ -80,6 +91,7 @@ class AcquisitionConfig:
     ambiguity_ratio: float = 1.5
     distinct_deg: float = 20.0
     coarse_samples: int = 5000
+    n_twins: int = 2
 
     def __post_init__(self) -> None:
         problems = [f"{k}={getattr(self, k)} (>= 1)" for k in ("n_points", "n_model_points", "coarse_iterations",
@@ -166,6 +178,28 @@ def _centred(front: FrontSurfaceModel, rig: Any, q: np.ndarray, r: np.ndarray, P
     return P.mean(axis=0) - dcm(q).T @ fs.points_T.mean(axis=0), fs
 
 
+def _slide(P: np.ndarray, fs: Any, q: np.ndarray, r: np.ndarray, steps: int) -> np.ndarray:
+    """Position after translation-only ICP steps at a fixed attitude [m].
+
+    The centroid match assumes the points cover the whole visible model; at
+    close range they cover only what is lit and matchable (no shadowed
+    faces, no left-edge columns the right camera cannot see), and the two
+    centroids can be a metre apart. Each step moves the model by the mean
+    offset of every measured point from its nearest model point, which
+    needs no such coverage; the attitude stays the hypothesis', so the
+    coarse ICP starts with the translation no longer pulling it.
+    """
+    if steps <= 0:
+        return r
+    D_TC = dcm(q)
+    tree = cKDTree(fs.points_T)
+    for _ in range(steps):
+        x = (P - r) @ D_TC.T  # measured points in {T}
+        _, idx = tree.query(x)
+        r = r + np.mean(x - fs.points_T[idx], axis=0) @ D_TC  # the mean offset, back in {C}
+    return r
+
+
 def _coarse(P: np.ndarray, front: FrontSurfaceModel, rig: Any, qs: np.ndarray, cfg: AcquisitionConfig,
             icp_cfg: IcpConfig, seed: int) -> list[tuple[float, np.ndarray, np.ndarray]]:
     """(score, q, r) of a short ICP from every hypothesis, best first."""
@@ -176,6 +210,7 @@ def _coarse(P: np.ndarray, front: FrontSurfaceModel, rig: Any, qs: np.ndarray, c
         r, fs = _centred(front, rig, q, r0, P, cfg.n_model_points, seed)
         if fs.n_points < icp_cfg.min_points:
             continue
+        r = _slide(P, fs, q, r, _SLIDES)
         res = icp(P, fs.points_T, fs.normals_T, q, r, icp_cfg)
         if not res.ok:
             continue
@@ -262,6 +297,8 @@ class Acquisition:
             if res.ok:
                 refined.append((_score(fs, P_all, res.q_TC, res.r_CT_C, cfg.truncation), res.q_TC, res.r_CT_C))
         refined.sort(key=lambda h: h[0])
+        if refined and cfg.n_twins:
+            refined = self._with_twins(refined, P, P_all, cfg, coarse_cfg)
         best = _distinct(refined, 2, cfg.distinct_deg)
         if not best:
             return AcquisitionResult(False, "no attitude hypothesis fitted the stereo points", q0, r0,
@@ -272,3 +309,19 @@ class Acquisition:
             return AcquisitionResult(False, f"ambiguous: the second-best distinct pose scores {ratio:.2f} x the "
                                      f"best (< {cfg.ambiguity_ratio})", canonical(q), r, score, ratio, len(qs))
         return AcquisitionResult(True, "ok", canonical(q), np.asarray(r, float), score, ratio, len(qs))
+
+    def _with_twins(self, refined: list, P: np.ndarray, P_all: np.ndarray, cfg: AcquisitionConfig,
+                    coarse_cfg: IcpConfig) -> list:
+        """The refined list with the best pose's symmetry competitors added, best first."""
+        best = Rotation.from_quat(refined[0][1])
+        twins = np.array([(g * best).as_quat() for g in _BOX])  # D_TC' = G D_TC: the model turned in {T}
+        ranked = _coarse(P, self.coarse, self.rig, twins, cfg, coarse_cfg, self.seed)
+        ranked = [h for h in ranked if np.degrees((best.inv() * Rotation.from_quat(h[1])).magnitude())
+                  > cfg.distinct_deg]
+        out = list(refined)
+        for _, q, r in _distinct(ranked, cfg.n_twins, cfg.distinct_deg):
+            res, fs = register(P_all, self.fine, self.rig, q, r, self.icp_config, 1000, passes=2)
+            if res.ok:
+                out.append((_score(fs, P_all, res.q_TC, res.r_CT_C, cfg.truncation), res.q_TC, res.r_CT_C))
+        out.sort(key=lambda h: h[0])
+        return out

@@ -12,7 +12,7 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from rpo.blocks.estimator.acquisition import Acquisition, AcquisitionConfig, hypotheses
+from rpo.blocks.estimator.acquisition import Acquisition, AcquisitionConfig, _slide, hypotheses
 from rpo.blocks.estimator.block import VisionEstimatorBlock
 from rpo.blocks.estimator.front_surface import FrontSurfaceModel
 from rpo.blocks.estimator.fusion import rate_from_fix
@@ -88,6 +88,66 @@ def test_symmetric_box_is_ambiguous_never_confident():
     res = acq.acquire(points_C, PRIOR_Q, r + [1.0, 1.0, 0.0])
     assert not res.ok and res.reason.startswith("ambiguous"), res.reason
     assert res.ratio < 1.5
+
+
+def test_symmetry_twins_make_a_lone_box_pose_ambiguous():
+    # one refined pose only (n_refine=1): nothing competes with it unless its box twins are tried
+    box = trimesh.creation.box(extents=(3.0, 2.0, 2.0))
+    rig = StereoRig()
+    model = FrontSurfaceModel(box, 20000, seed=0)
+    q = Rotation.from_euler("xyz", [0, 30, 20], degrees=True).as_quat()
+    r = np.array([0.0, -15.0, 0.0])
+    fs = model.visible(q, r, rig, 1500, seed=3)
+    points_C = r + fs.points_T @ dcm(q) + np.random.default_rng(0).normal(0.0, 0.01, (fs.n_points, 3))
+    lone = Acquisition(box, rig, IcpConfig(), model, AcquisitionConfig(n_refine=1, n_twins=0))
+    assert lone.acquire(points_C, PRIOR_Q, r + [1.0, 1.0, 0.0]).ok  # confident, though the box is symmetric
+    res = Acquisition(box, rig, IcpConfig(), model, AcquisitionConfig(n_refine=1)).acquire(
+        points_C, PRIOR_Q, r + [1.0, 1.0, 0.0])
+    assert not res.ok and res.reason.startswith("ambiguous") and res.ratio < 1.5, res.reason
+
+
+def test_slide_finds_the_position_of_a_partly_measured_surface():
+    # points on one part of the visible model only (shadowed faces give none): the centroid match is
+    # off by the centroid of the missing part, the translation-only steps are not
+    pipeline = VisionEstimatorBlock().pipeline
+    q, r = Rotation.from_euler("xyz", [10, -20, 30], degrees=True).as_quat(), np.array([0.2, -7.0, 0.1])
+    fs = pipeline.acquisition.coarse.visible(q, r, pipeline.rig, 300, both_cameras=False)
+    half = fs.points_T[fs.points_T[:, 0] < np.median(fs.points_T[:, 0])]
+    points_C = r + half @ dcm(q)
+    r0 = points_C.mean(axis=0) - dcm(q).T @ fs.points_T.mean(axis=0)
+    assert np.linalg.norm(r0 - r) > 0.3
+    # each step removes part of the offset (the acquisition takes 5: 1.22 -> 0.96 m here, then the
+    # coarse ICP); run on, the steps reach the true position (measured 2e-16 m after 20)
+    assert np.linalg.norm(_slide(points_C, fs, q, r0, 5) - r) < 0.85 * np.linalg.norm(r0 - r)
+    assert np.linalg.norm(_slide(points_C, fs, q, r0, 30) - r) < 0.01
+
+
+@pytest.fixture(scope="module")
+def acquired_close(pipeline):
+    """(true q_TC, true r_CT_C, measurement) at 6-8 m: the target overflows the field of view."""
+    ren, out = Renderer(), []
+    for k in range(N_POSES):
+        rng = np.random.default_rng(200 + k)
+        r = np.array([0.0, -rng.uniform(6.0, 8.0), 0.0])
+        q = Rotation.random(random_state=300 + k).as_quat()
+        frame = ren.render(r, q, SUN_C)
+        prior_r = r + rng.normal(0.0, 1.5, 3)  # metres off
+        out.append((q, r, pipeline.acquire(0.0, frame.left, frame.right, PRIOR_Q, prior_r)))
+    return out
+
+
+def test_close_range_acquisition_is_right_or_ambiguous(acquired_close):
+    ok = 0
+    for q, r, m in acquired_close:
+        att, pos = np.degrees(angle_between(m.q_TC, q)), np.linalg.norm(m.r_CT_C - r)
+        if m.ok:
+            assert att <= 2.0 and pos <= 0.15, (att, pos, m.reason)  # never a confident wrong pose
+            ok += 1
+        else:
+            assert m.reason.startswith("acquisition: ambiguous"), m.reason
+    # the bus fills the view and looks alike turned about its axes: many views are honestly ambiguous
+    # (26 of 40 rendered 6-10 m views right, 0 wrong; docs/blocks/vision.md); 8 poses: at least 3
+    assert ok >= 3, [m.reason for _, _, m in acquired_close]
 
 
 @pytest.mark.parametrize("omega_deg", [[10.0, -10.0, 10.0], [1.0, -0.5, 0.8], [0.0, 12.0, 0.0]])
