@@ -1,9 +1,10 @@
-"""numba kernels of the renderer: G-buffer and shadow lookup, shading, noise, sensor.
+"""numba kernels of the renderer: G-buffer and shadow lookup, shading, texture lookup, sensor.
 
 The rasteriser is in :mod:`rpo.renderer.raster_kernels`. Self-contained on
-purpose (imports only ``math``, ``numpy`` and ``numba``): :mod:`rpo.renderer._jit` copies this file to a stable path in the user cache and
-imports it from there, so numba's on-disk cache survives FMU extraction to a
-fresh temporary folder on every run (numba keys its cache on the source path).
+purpose (imports only ``math``, ``numpy`` and ``numba``): :mod:`rpo.renderer._jit`
+copies this file to a stable path in the user cache and imports it from there,
+so numba's on-disk cache survives FMU extraction to a fresh temporary folder on
+every run (numba keys its cache on the source path).
 
 Written by hand because no pip-installable CPU rasteriser exists that needs no
 system OpenGL; see ``docs/renderer.md`` for the comparison with embree rays.
@@ -20,8 +21,6 @@ _GOLD = np.uint64(0x9E3779B97F4A7C15)
 _PX = np.uint64(0x8CB92BA72F3D8DD7)
 _PY = np.uint64(0xD6E8FEB86659FD93)
 _PZ = np.uint64(0xCA5A826395121157)
-_INV53 = 1.0 / 9007199254740992.0
-_OFFSET = 1 << 20  # keeps lattice coordinates positive before the unsigned hash
 
 
 @njit(cache=True, inline="always")
@@ -32,104 +31,11 @@ def _mix(x):
     return x ^ (x >> np.uint64(31))
 
 
-@njit(cache=True, inline="always")
-def _uniform(h):
-    return float(np.int64(h >> np.uint64(11))) * _INV53  # same value; signed converts faster
-
-
-@njit(cache=True, inline="always")
-def _corner(hx, hy, hz, salt):
-    # one-multiply finaliser: enough decorrelation for a texture, 3x cheaper than splitmix
-    h = (hx ^ hy ^ hz ^ salt) * _M1
-    h ^= h >> np.uint64(31)
-    h *= _M2
-    return 2.0 * _uniform(h) - 1.0
-
-
-@njit(cache=True)
-def value_noise(x, y, z, salt):
-    """Value noise in [-1, 1] and its gradient at ``(x, y, z)``.
-
-    Trilinear over a hashed lattice with smoothstep weights; analytic
-    gradient after Quilez's expansion (one evaluation gives both).
-    """
-    fx0, fy0, fz0 = math.floor(x), math.floor(y), math.floor(z)
-    ix, iy, iz = int(fx0) + _OFFSET, int(fy0) + _OFFSET, int(fz0) + _OFFSET
-    fx, fy, fz = x - fx0, y - fy0, z - fz0
-    u = fx * fx * (3.0 - 2.0 * fx)
-    v = fy * fy * (3.0 - 2.0 * fy)
-    w = fz * fz * (3.0 - 2.0 * fz)
-    du = 6.0 * fx * (1.0 - fx)
-    dv = 6.0 * fy * (1.0 - fy)
-    dw = 6.0 * fz * (1.0 - fz)
-    x0, x1 = np.uint64(ix) * _PX, np.uint64(ix + 1) * _PX
-    y0, y1 = np.uint64(iy) * _PY, np.uint64(iy + 1) * _PY
-    z0, z1 = np.uint64(iz) * _PZ, np.uint64(iz + 1) * _PZ
-    a = _corner(x0, y0, z0, salt)
-    b = _corner(x1, y0, z0, salt)
-    c = _corner(x0, y1, z0, salt)
-    d = _corner(x1, y1, z0, salt)
-    e = _corner(x0, y0, z1, salt)
-    f = _corner(x1, y0, z1, salt)
-    g = _corner(x0, y1, z1, salt)
-    h = _corner(x1, y1, z1, salt)
-    k1, k2, k3 = b - a, c - a, e - a
-    k4 = a - b - c + d
-    k5 = a - c - e + g
-    k6 = a - b - e + f
-    k7 = -a + b + c - d + e - f - g + h
-    val = a + k1 * u + k2 * v + k3 * w + k4 * u * v + k5 * v * w + k6 * w * u + k7 * u * v * w
-    gx = du * (k1 + k4 * v + k6 * w + k7 * v * w)
-    gy = dv * (k2 + k5 * w + k4 * u + k7 * w * u)
-    gz = dw * (k3 + k6 * u + k5 * v + k7 * u * v)
-    return val, gx, gy, gz
-
-
-@njit(cache=True)
-def fbm(x, y, z, freq, octaves, salt):
-    """Fractal sum of :func:`value_noise`; gradient in units of 1/``freq``."""
-    val = 0.0
-    gx = gy = gz = 0.0
-    amp, f = 1.0, freq
-    for o in range(octaves):
-        n, nx, ny, nz = value_noise(x * f, y * f, z * f, salt + np.uint64(o))
-        val += amp * n
-        s = amp * f / freq
-        gx += s * nx
-        gy += s * ny
-        gz += s * nz
-        amp *= 0.5
-        f *= 2.0
-    return val, gx, gy, gz
-
-
 #: Units of the baked texels (int16): |fBm| <= 1.75 (amplitudes 1 + 1/2 + 1/4), and each gradient
 #: component <= 3 per octave (smoothstep slope 1.5 times a corner difference <= 2), 9 in all, so the
 #: tangential gradient is below 9 sqrt(3) < 16. Steps of 6e-5 and 5e-4: far below the bilinear error.
 TEXEL_VALUE = 2.0 / 32767.0
 TEXEL_GRADIENT = 16.0 / 32767.0
-
-
-@njit(cache=True)  # serial: a parallel loop costs ~1 s more cold compilation, to save ~0.2 s once per target
-def bake(charts, mats, table, octaves, out):
-    """:func:`fbm` at every texel of ``charts`` (:func:`rpo.renderer.texture.bake`) into ``out`` (N, 3).
-
-    ``mats`` (C,): each chart's material. Per texel: the value and the
-    gradient's two components along the chart's axes (its normal part is
-    never used: the shader tilts normals by the tangential part).
-    """
-    offsets = charts[:, 12].copy()
-    for i in range(out.shape[0]):
-        ch = np.searchsorted(offsets, float(i), side="right") - 1
-        nu, k, m, h = int(charts[ch, 10]), i - int(charts[ch, 12]), mats[ch], 1.0 / charts[ch, 9]
-        u, v = h * (k % nu), h * (k // nu)
-        x = charts[ch, 0] + u * charts[ch, 3] + v * charts[ch, 6]
-        y = charts[ch, 1] + u * charts[ch, 4] + v * charts[ch, 7]
-        z = charts[ch, 2] + u * charts[ch, 5] + v * charts[ch, 8]
-        a, g0, g1, g2 = fbm(x, y, z, table[m, 5], octaves, np.uint64(m * 16 + 1))
-        out[i, 0] = a
-        out[i, 1] = g0 * charts[ch, 3] + g1 * charts[ch, 4] + g2 * charts[ch, 5]
-        out[i, 2] = g0 * charts[ch, 6] + g1 * charts[ch, 7] + g2 * charts[ch, 8]
 
 
 @njit(cache=True, inline="always")

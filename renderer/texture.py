@@ -1,6 +1,6 @@
 """The surface texture baked once per target: fBm value and gradient on planar charts.
 
-The shader's texture (:func:`rpo.renderer.kernels.fbm`: albedo mottling and
+The shader's texture (:func:`rpo.renderer.noise.fbm`: albedo mottling and
 wrinkled normals) is a fixed function of the surface point in {T}. Evaluated
 per pixel it was most of the shading cost (3 octaves of 8 hashed lattice
 corners). Here it is sampled once, at start-up, on a square grid in the plane
@@ -14,7 +14,7 @@ amplitude (``tests/renderer/test_texture.py``), far below what the 8-bit
 images resolve after the sensor noise. A mesh whose charts would exceed
 :data:`MAX_TEXELS` together (a large mesh file) gets coarser texels. The texels are kept in the per-user cache
 (:func:`cached_bake`, beside numba's), so only a new target or a new kernel
-pays the bake (about 0.4 s on 2 cores for the default target).
+pays the bake (about 1.7 s CPU for the default target's 2.3 million texels).
 """
 
 from __future__ import annotations
@@ -27,11 +27,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from rpo.renderer._jit import cache_dir, kernels
+from rpo.renderer.noise import fbm
 
 #: Texels across the finest octave's lattice cell (octave 3: 4x the material's frequency).
 TEXELS_PER_CELL = 8
 #: Octaves of the shader's fBm (the finest lattice is ``2**(OCTAVES-1)`` x the base frequency).
 OCTAVES = 3
+_CHUNK = 1 << 18  # texels sampled at a time
 #: Largest number of texels of all charts together (128 MiB); beyond it the texels are coarser.
 MAX_TEXELS = 8_000_000
 
@@ -125,11 +127,25 @@ def bake(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, material:
         coarse *= 1.05 * np.sqrt(total / MAX_TEXELS)
     charts = np.array(charts, np.float64).reshape(-1, 13)
     if texels is None or texels.shape != (total, 3) or texels.dtype != np.int16:
-        k = kernels()
-        exact = np.empty((total, 3), np.float64)
-        k.bake(charts, np.array(mats, np.int64), table, OCTAVES, exact)
-        texels = np.rint(exact / [k.TEXEL_VALUE, k.TEXEL_GRADIENT, k.TEXEL_GRADIENT]).astype(np.int16)
+        texels = _sample(charts, mats, table, total)
     return BakedTexture(face_chart, charts, texels)
+
+
+def _sample(charts: np.ndarray, mats: list[int], table: np.ndarray, total: int) -> np.ndarray:
+    """The fBm at every texel of ``charts``, as int16 value and gradient along the chart's axes."""
+    k = kernels()
+    texels = np.empty((total, 3), np.int16)
+    unit = np.array([k.TEXEL_VALUE, k.TEXEL_GRADIENT, k.TEXEL_GRADIENT])
+    for ch, m in zip(charts, mats):
+        o, e1, e2, h, nu, nv, off = ch[:3], ch[3:6], ch[6:9], 1.0 / ch[9], int(ch[10]), int(ch[11]), int(ch[12])
+        rows = max(1, _CHUNK // nu)  # a few rows at a time: bounded temporaries
+        for v0 in range(0, nv, rows):
+            iv, iu = np.divmod(np.arange(v0 * nu, min(nv, v0 + rows) * nu), nu)
+            p = o + (h * iu)[:, None] * e1 + (h * iv)[:, None] * e2
+            val, grad = fbm(p, table[m, 5], OCTAVES, m * 16 + 1)
+            exact = np.column_stack([val, grad @ e1, grad @ e2])
+            texels[off + v0 * nu: off + v0 * nu + len(p)] = np.rint(exact / unit)
+    return texels
 
 
 def cached_bake(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, material: np.ndarray,

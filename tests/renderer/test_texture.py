@@ -1,8 +1,9 @@
 """The baked texture reads back the fBm it replaced, and its disk cache is safe.
 
-Reference: the exact per-pixel fBm (``kernels.fbm``, what the shader evaluated
-before the bake) at random points of every face of the default target,
-against the shader's own bilinear lookup (``kernels._texel``).
+Reference: the exact fBm (:func:`rpo.renderer.noise.fbm`, what the shader
+evaluated per pixel before the bake) at random points of every face of the
+default target, against the shader's own bilinear lookup (``kernels._texel``).
+The noise itself: its analytic gradient against finite differences.
 """
 
 import numpy as np
@@ -12,6 +13,7 @@ from rpo.blocks.scene.target import default_target
 from rpo.renderer import texture
 from rpo.renderer._jit import kernels
 from rpo.renderer.materials import TABLE
+from rpo.renderer.noise import fbm
 
 K = kernels()
 
@@ -33,7 +35,8 @@ def _errors(t, baked, per_face=40, seed=3):
         m = int(t.face_material[f])
         for w in rng.dirichlet([1.0, 1.0, 1.0], per_face):
             p = w @ t.vertices[t.faces[f]]
-            exact = np.array(K.fbm(p[0], p[1], p[2], TABLE[m, 5], texture.OCTAVES, np.uint64(m * 16 + 1)))
+            val, grad = fbm(p[None, :], TABLE[m, 5], texture.OCTAVES, m * 16 + 1)
+            exact = np.r_[val, grad[0]]
             n = t.face_normals[f]
             exact[1:] -= (exact[1:] @ n) * n  # the shader uses the tangential gradient only
             got = np.array(K._texel(p[0], p[1], p[2], baked.charts, baked.face_chart[f], baked.texels))
@@ -66,7 +69,7 @@ def test_cached_bake_reads_its_file_back(target, tmp_path, monkeypatch):
     monkeypatch.setenv("RPO_CACHE_DIR", str(tmp_path))
     first = texture.cached_bake(*_args(target))
     (path,) = (tmp_path / "textures").glob("*.npy")
-    monkeypatch.setattr(K, "bake", lambda *a: pytest.fail("baked again despite the cache file"))
+    monkeypatch.setattr(texture, "_sample", lambda *a: pytest.fail("baked again despite the cache file"))
     again = texture.cached_bake(*_args(target))
     assert np.array_equal(again.texels, first.texels) and np.array_equal(again.charts, first.charts)
     monkeypatch.undo()
@@ -84,3 +87,16 @@ def test_cache_key_follows_the_table(target, tmp_path, monkeypatch):
     assert len(list((tmp_path / "textures").glob("*.npy"))) == 2
     fresh = texture.bake(target.vertices, target.faces, target.face_normals, target.face_material, table)
     assert np.array_equal(other.texels, fresh.texels)
+
+
+def test_noise_gradient_is_the_derivative_of_its_value():
+    rng = np.random.default_rng(5)
+    p, freq, eps = rng.uniform(-4.0, 4.0, (500, 3)), 6.0, 1e-6
+    val, grad = fbm(p, freq, 3, 1)
+    assert np.abs(val).max() <= 1.75 and val.std() > 0.2  # amplitudes 1 + 1/2 + 1/4; not flat
+    for axis in range(3):
+        step = np.zeros(3)
+        step[axis] = eps
+        numeric = (fbm(p + step, freq, 3, 1)[0] - fbm(p - step, freq, 3, 1)[0]) / (2 * eps)
+        # the gradient is in units of 1/freq; central differences of a C1 function: ~1e-6 relative
+        np.testing.assert_allclose(grad[:, axis], numeric / freq, atol=1e-4 * np.abs(grad).max())
