@@ -53,7 +53,6 @@ __all__ = ["Acquisition", "AcquisitionConfig", "AcquisitionResult", "hypotheses"
 
 _GROUP = Rotation.create_group("I")  # 60 rotations, built once
 _BOX = [g for g in Rotation.create_group("O") if g.magnitude() > 1e-9]  # a box's 23 turns in {T}
-_SLIDES = 5  # translation-only steps per hypothesis before its coarse ICP (close range: +5 of 40 right)
 
 
 @dataclass(frozen=True)
@@ -81,6 +80,9 @@ class AcquisitionConfig:
         Model surface samples of the coarse stage's sparse model.
     n_twins : int
         Symmetry competitors of the best pose refined (0: none).
+    slides : int
+        Translation-only steps per hypothesis before its coarse ICP, taken
+        when the target can overflow the field of view (close range).
     """
 
     n_points: int = 300
@@ -92,6 +94,7 @@ class AcquisitionConfig:
     distinct_deg: float = 20.0
     coarse_samples: int = 5000
     n_twins: int = 2
+    slides: int = 5  # 40 rendered 6-10 m views: 21 -> 26 right (20 steps: 24, and 1.5x the time)
 
     def __post_init__(self) -> None:
         problems = [f"{k}={getattr(self, k)} (>= 1)" for k in ("n_points", "n_model_points", "coarse_iterations",
@@ -210,7 +213,7 @@ def _coarse(P: np.ndarray, front: FrontSurfaceModel, rig: Any, qs: np.ndarray, c
         r, fs = _centred(front, rig, q, r0, P, cfg.n_model_points, seed)
         if fs.n_points < icp_cfg.min_points:
             continue
-        r = _slide(P, fs, q, r, _SLIDES)
+        r = _slide(P, fs, q, r, cfg.slides)
         res = icp(P, fs.points_T, fs.normals_T, q, r, icp_cfg)
         if not res.ok:
             continue
@@ -259,6 +262,7 @@ class Acquisition:
         # a sparse model for the ~60 coarse fits: its visibility tests cost a sixth of the dense one's
         self.coarse = FrontSurfaceModel(model, config.coarse_samples, seed=seed)
         self.fine, self.rig, self.icp_config, self.config, self.seed = fine, rig, icp_config, config, int(seed)
+        self.radius = float(np.linalg.norm(self.coarse.vertices_T, axis=1).max())  # [m] about the {T} origin
 
     def acquire(self, points_C: np.ndarray, q_prior: np.ndarray, r_prior: np.ndarray) -> AcquisitionResult:
         """Pose of the target from stereo points alone.
@@ -288,8 +292,13 @@ class Acquisition:
                              max_translation=1e3, tolerance=1e-3)
         qs = hypotheses(q0)
         # the score's truncation follows the stereo depth noise (grows as range^2) beyond 20 m
-        rho = max(float(np.linalg.norm(P_all.mean(axis=0))) / 20.0, 1.0)
+        distance = float(np.linalg.norm(P_all.mean(axis=0)))  # [m] to the measured surface
+        rho = max(distance / 20.0, 1.0)
         cfg = replace(cfg, truncation=cfg.truncation * rho**2)
+        if distance * 0.5 * self.rig.width / self.rig.fx > self.radius:
+            # the whole target fits in the view: the centroid match holds, no slides (the
+            # acquisitions beyond ~14 m stay those of before)
+            cfg = replace(cfg, slides=0)
         ranked = _coarse(P, self.coarse, self.rig, qs, cfg, coarse_cfg, self.seed)
         refined = []
         for _, q, r in _distinct(ranked, cfg.n_refine, cfg.distinct_deg):
