@@ -21,12 +21,15 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
 import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from rpo.renderer._jit import cache_dir, kernels
+from rpo.renderer import noise
 from rpo.renderer.noise import fbm
 
 #: Texels across the finest octave's lattice cell (octave 3: 4x the material's frequency).
@@ -153,13 +156,15 @@ def cached_bake(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, ma
     """:func:`bake`, with the texels read from / written to ``<cache_dir>/textures/``.
 
     Parameters and result as :func:`bake`. The file is keyed on the mesh,
-    the table, the grid constants and the kernels' source, so a changed
-    noise function never reads stale texels; an unwritable cache only costs
-    the bake.
+    the table, the grid constants and the source of the noise, of this
+    module and of the kernels, so a changed noise function never reads
+    stale texels; an unwritable cache only costs the bake.
     """
-    k = kernels()
     arrays = [np.ascontiguousarray(a) for a in (vertices, faces, normals, material, table)]
-    h = hashlib.sha256(k.__name__.encode() + repr((TEXELS_PER_CELL, OCTAVES, MAX_TEXELS)).encode())
+    # the code that makes the texels: the noise, this module, the kernels' units (in their name's hash)
+    h = hashlib.sha256(kernels().__name__.encode() + repr((TEXELS_PER_CELL, OCTAVES, MAX_TEXELS)).encode())
+    for module in (noise, sys.modules[__name__]):
+        h.update(Path(module.__file__).read_bytes())
     for a in arrays:
         h.update(repr((a.dtype.str, a.shape)).encode() + a.tobytes())
     path = cache_dir() / "textures" / f"{h.hexdigest()[:24]}.npy"
