@@ -11,7 +11,7 @@ What stays as before:
 
 * the master creates the file fresh and writes the header itself (a bad
   folder or a planted link is refused at the start, in the master);
-* the helper writes each row in one ``write`` of whole lines
+* the helper writes the rows of each batch in one ``write`` of whole lines
   (:class:`~rpo.systems.outputs.LineWriter`); a failed write (full disk,
   file-size limit) cuts the file back to its whole lines and ends the helper,
   and the master raises the helper's one-line :class:`OutputError` at its
@@ -176,31 +176,56 @@ class _Adopted(LineWriter):
     def __init__(self, path: str, fd: int, size: int, lines: int) -> None:  # noqa: D107 - no super(): no new file
         self.path, self._fd, self._size, self.lines = Path(path), fd, size, lines
 
+    def write_lines(self, lines: list[str], what: str) -> None:
+        """Append whole ``lines`` in one write, or none of them (as :meth:`write` does one)."""
+        self.write("".join(lines), what)
+        self.lines += len(lines) - 1  # write() counted the batch as one line
+
+
+def _records(buf: bytearray, row_bytes: int) -> tuple[list[Any], int]:
+    """The whole records at the head of ``buf``: values (a row's doubles) or text, and their length."""
+    out, pos, end_of_data = [], 0, len(buf)
+    while pos < end_of_data:
+        if buf[pos] == _FLOATS[0]:
+            end = pos + 1 + row_bytes
+            if end > end_of_data:
+                break
+            values = array("d")
+            values.frombytes(buf[pos + 1:end])
+            out.append(values.tolist())
+        else:
+            if pos + 5 > end_of_data:
+                break
+            (length,) = struct.unpack_from("<I", buf, pos + 1)
+            end = pos + 5 + length
+            if end > end_of_data:
+                break
+            out.append(bytes(buf[pos + 5:end]).decode())
+        pos = end
+    return out, pos
+
 
 def helper_main() -> None:
-    """The helper process: read rows from stdin until it closes, write them as lines."""
+    """The helper process: read rows from stdin until it closes, write them as lines.
+
+    Whatever arrived at once (a batch from the master) is formatted and written
+    in one ``write`` of whole lines; a record cut short by the pipe's end (the
+    master died halfway through it) is not a row.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # only the pipe's end stops it (module docstring)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     path, fd, size, count, n = sys.argv[1], *map(int, sys.argv[2:6])
     lines, text, source = _Adopted(path, fd, size, count), RowText(n), sys.stdin.buffer
-    row_bytes = 8 * n
+    buf = bytearray()
     try:
-        while tag := source.read(1):
-            if tag == _FLOATS:
-                data = source.read(row_bytes)
-                if len(data) < row_bytes:  # the master died halfway through a row: not a row
-                    break
-                values = array("d")
-                values.frombytes(data)
-                line = text.line(values.tolist())
-            else:
-                head = source.read(4)
-                (length,) = struct.unpack("<I", head) if len(head) == 4 else (-1,)
-                data = source.read(length) if length >= 0 else b""
-                if length < 0 or len(data) < length:
-                    break
-                line = data.decode() + "\n"
-            lines.write(line, f"the row at t={float(line.split(',', 1)[0]):g} s")
+        while chunk := source.read1(1 << 16):
+            buf += chunk
+            records, used = _records(buf, 8 * n)
+            del buf[:used]
+            if not records:
+                continue
+            batch = [text.line(r) if isinstance(r, list) else r + "\n" for r in records]
+            lines.write_lines(batch, f"the row at t={float(batch[0].split(',', 1)[0]):g} s")
     except OutputError as exc:
         print(exc, file=sys.stderr)
         sys.exit(3)

@@ -108,3 +108,29 @@ def test_the_memory_recorder_keeps_float_rows_as_they_are():
     rec.on_sample(0.1, [np.float32(2.5), True])
     out = rec.result()
     assert out["a"].tolist() == [1.5, 2.5] and out["b"].tolist() == [-0.0, 1.0] and np.signbit(out["b"][0])
+
+
+def test_the_helper_parses_whole_records_and_leaves_a_cut_one():
+    from array import array
+    import struct
+
+    rows = [[0.0, 1.5], [0.1, -0.0]]
+    data = bytearray()
+    for r in rows:
+        data += b"F" + array("d", r).tobytes()
+    text = b"0.2,1"
+    data += b"T" + struct.pack("<I", len(text)) + text
+    whole = len(data)
+    data += b"F" + array("d", [0.3]).tobytes()  # half a row: the pipe ended inside it
+    records, used = csv_helper._records(data, 16)
+    assert records == [*rows, "0.2,1"] and used == whole
+
+
+def test_a_batch_of_lines_counts_as_that_many_lines(tmp_path):
+    lines = LineWriter(tmp_path / "results.csv")
+    lines.write('"time"\n', "the header")
+    adopted = csv_helper._Adopted(str(lines.path), lines._fd, lines._size, lines.lines)
+    adopted.write_lines(["0.0\n", "0.1\n", "0.2\n"], "the row at t=0 s")
+    assert adopted.lines == 4 and adopted._size == len('"time"\n0.0\n0.1\n0.2\n')
+    adopted.close()
+    assert (tmp_path / "results.csv").read_text() == '"time"\n0.0\n0.1\n0.2\n'
