@@ -24,6 +24,7 @@ from rpo.systems.campaign.dispersions import design, run_seed
 from rpo.systems.campaign.errors import CampaignError
 from rpo.systems.campaign.progress import Progress
 from rpo.systems.campaign.runner import blank_row, case_folder, command_line, run_case
+from rpo.systems.campaign.snapshot_check import check_snapshot
 from rpo.systems.campaign.spec import Campaign, load_campaign, resolve
 from rpo.systems.campaign.table import finished, merge, schema, write_part
 
@@ -212,7 +213,9 @@ def _claim(folder: Path, campaign: Campaign, resume: bool) -> set[int]:
 def _snapshot(built: Path, folder: Path) -> Path:
     """Copy the FMUs into the campaign folder once: every run (and --rerun) uses exactly these."""
     target = folder / "fmus"
-    if not target.is_dir():
+    if target.is_dir():
+        check_snapshot(target, built)  # a resume: its FMUs must still fit the code that runs them
+    else:
         tmp = folder / "fmus.tmp"
         shutil.rmtree(tmp, ignore_errors=True)
         shutil.copytree(built, tmp, ignore=shutil.ignore_patterns("*.tmp", ".*"))
@@ -245,6 +248,8 @@ def rerun(path: str | Path, index: int, out: Path | None = None, runs: int | Non
         raise CampaignError(f"--rerun {index}: the campaign has runs 0 .. {campaign.runs - 1}")
     folder = Path(out) if out is not None else Path("out") / "campaigns" / campaign.name
     fmu_dir = folder / "fmus" if (folder / "fmus").is_dir() else built
+    if fmu_dir != built:
+        check_snapshot(fmu_dir, built)
     case = cases(campaign, folder, fmu_dir, "all", set(range(campaign.runs)) - {index})[0]
     case["out_dir"] = str(folder / f"rerun-{index}")
     return run_case(case)
