@@ -1,5 +1,11 @@
 """SIGTERM as an orderly stop, like Ctrl-C: results kept, FMUs freed, temporary folders removed.
 
+Ctrl-C (SIGINT) gets the same deferral: Python's own handler raises
+``KeyboardInterrupt`` wherever the main thread is, also inside a pythonfmu
+FMU's ``doStep``, which then reports "fmi2DoStep returned fatal" and blames
+the FMU for the user's Ctrl-C (seen in CI about once in ten runs). A SIGINT
+that Python ignores (a job started in the background) stays ignored.
+
 Python's default for SIGTERM is to die at once: no ``finally`` runs, so the
 extracted FMU folders and the ``.ssp`` extraction stay in TMPDIR and the last
 CSV line may be cut. :func:`orderly_stop` installs a handler (main thread
@@ -40,14 +46,19 @@ class Terminated(KeyboardInterrupt):
 _state = {"requested": False, "raised": False, "deferring": 0}
 
 
+def _stop(signum: int) -> KeyboardInterrupt:
+    """The exception a stop request raises: Terminated for SIGTERM, KeyboardInterrupt for Ctrl-C."""
+    return Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
 def _on_sigterm(signum, frame) -> None:
     if _state["raised"]:
         return  # already stopping: a second SIGTERM must not cut the clean-up short
-    # deferred: only recorded, unless this is the second SIGTERM (an FMU that never returns)
+    # deferred: only recorded, unless this is the second request (an FMU that never returns)
     if not _state["deferring"] or _state["requested"]:
         _state["raised"] = True
-        raise Terminated()
-    _state["requested"] = True
+        raise _stop(signum)
+    _state["requested"] = signum
 
 
 @contextmanager
@@ -62,12 +73,17 @@ def orderly_stop() -> Iterator[None]:
         return
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     previous_xfsz = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    # Ctrl-C deferred the same way, unless Python ignores it (started in the background)
+    previous_int = signal.signal(signal.SIGINT, _on_sigterm) \
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler else None
     _state.update(requested=False, raised=False)
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
         signal.signal(signal.SIGXFSZ, signal.SIG_DFL if previous_xfsz is None else previous_xfsz)
+        if previous_int is not None:
+            signal.signal(signal.SIGINT, previous_int)
 
 
 @contextmanager
@@ -86,8 +102,8 @@ def check() -> None:
     Raises
     ------
     Terminated
-        Once per SIGTERM.
+        Once per SIGTERM (``KeyboardInterrupt`` for a deferred Ctrl-C).
     """
     if _state["requested"] and not _state["raised"]:
         _state["raised"] = True
-        raise Terminated()
+        raise _stop(_state["requested"])
