@@ -282,8 +282,12 @@ class Fusion:
                 self.pos.update(m.r_CT_C, D_CH, R_r)
                 self.att.update(q_TI, R_a)
                 self.rejections = 0
-        # the label: the estimate after this fusion is trusted within the confidence bound
-        verdict = replace(verdict, trusted=is_trusted(self.att.P[:3, :3], self.cfg.reliability))
+        # the label: the estimate after this fusion is trusted within the confidence bound, and it was
+        # checked. A fix that (re)initialised the filters was not gated against anything: its covariance is
+        # the fit's own, so a confidently wrong acquisition (a symmetric twin) would be labelled at once.
+        # It stays unlabelled until a tracking measurement confirms it through the innovation gate.
+        verdict = replace(verdict, trusted=not verdict.initialised
+                          and is_trusted(self.att.P[:3, :3], self.cfg.reliability))
         self._replay(m.t_capture, k)
         return verdict
 

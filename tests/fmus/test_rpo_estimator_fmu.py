@@ -48,11 +48,18 @@ def test_in_process_matches_block_and_tolerates_nan(pair, block_outputs):
     fmu.exit_initialization_mode()
     got = np.array([fmu.value(f"r_CT_C_est[{i}]") for i in (1, 2, 3)])
     np.testing.assert_allclose(got, block_outputs["r_CT_C_est"], rtol=1e-12)
-    assert fmu.value("meas_reliable") is True
-    fmu.set_value("q_CI[1]", float("nan"))
+    # the first fix initialises: valid at once, labelled reliable once the next image confirms it
+    assert fmu.value("est_valid") is True and fmu.value("meas_reliable") is False
+    assert fmu.do_step(0.0, 0.5) is True  # the same pair: nothing new
     fmu.set_value("frame_count", 2)
-    assert fmu.do_step(0.0, 0.5) is True  # flagged, not an FMI error
-    assert fmu.value("meas_reliable") is False and fmu.value("images_processed") == 2
+    fmu.set_value("t_capture", 0.5)
+    assert fmu.do_step(0.5, 0.5) is True
+    assert fmu.value("meas_reliable") is True and fmu.value("images_processed") == 2
+    fmu.set_value("q_CI[1]", float("nan"))
+    fmu.set_value("frame_count", 3)
+    fmu.set_value("t_capture", 1.0)
+    assert fmu.do_step(1.0, 0.5) is True  # flagged, not an FMI error
+    assert fmu.value("meas_reliable") is False and fmu.value("images_processed") == 3
     assert all(np.isfinite(fmu.value(f"r_CT_C_est[{i}]")) for i in (1, 2, 3))
 
 
@@ -82,9 +89,15 @@ def test_built_fmu_estimates_like_the_block_and_flags_corrupt_images(estimator_f
         fmu.exitInitializationMode()
         r0 = fmu.getReal([vr[f"r_CT_C_est[{i}]"] for i in (1, 2, 3)])
         ok0 = fmu.getBoolean([vr["meas_reliable"], vr["est_valid"]])
-        fmu.setString([vr["img_left"]], ["%%% not an image"])
+        fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.5)  # the same pair
         fmu.setInteger([vr["frame_count"]], [2])
-        fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.5)  # raises on fmi2Discard/Error
+        fmu.setReal([vr["t_capture"]], [0.5])
+        fmu.doStep(currentCommunicationPoint=0.5, communicationStepSize=0.5)
+        ok_confirmed = fmu.getBoolean([vr["meas_reliable"]])
+        fmu.setString([vr["img_left"]], ["%%% not an image"])
+        fmu.setInteger([vr["frame_count"]], [3])
+        fmu.setReal([vr["t_capture"]], [1.0])
+        fmu.doStep(currentCommunicationPoint=1.0, communicationStepSize=0.5)  # raises on fmi2Discard/Error
         ok1 = fmu.getBoolean([vr["meas_reliable"]])
         n1 = fmu.getInteger([vr["images_processed"], vr["n_points"]])
         fmu.terminate()
@@ -92,8 +105,9 @@ def test_built_fmu_estimates_like_the_block_and_flags_corrupt_images(estimator_f
         # keep pythonfmu's library loaded (see tests/fmus/test_rpo_camera_fmu.py)
         fmu.fmi2FreeInstance(fmu.component)
     np.testing.assert_allclose(r0, block_outputs["r_CT_C_est"], rtol=1e-12)
-    assert ok0 == [True, True]
-    assert ok1 == [False] and n1[0] == 2
+    assert ok0 == [False, True]  # valid; labelled only once the second image confirms the first fix
+    assert ok_confirmed == [True]
+    assert ok1 == [False] and n1[0] == 3
 
 
 @pytest.mark.fmu

@@ -168,9 +168,14 @@ def test_block_acquires_from_a_prior_wrong_by_120_deg():
              "r_CT_C0": R_TRUE + [1.5, 2.0, -1.0]}
     u = dict(img_left=encode_image(frame.left), img_right=encode_image(frame.right), frame_count=1, t_capture=0.0, q_CI=PRIOR_Q,
              omega_gyro_C=np.zeros(3), F_C=np.zeros(3), q_HI=PRIOR_Q)
-    y = VisionEstimatorBlock(prior).initialize(0.0, u)
-    assert y["track_state"] == 2 and y["est_valid"] and y["meas_reliable"]
+    est = VisionEstimatorBlock(prior)
+    y = est.initialize(0.0, u)
+    # tracking at once and valid; not yet labelled reliable: nothing has checked the fix
+    assert y["track_state"] == 2 and y["est_valid"] and not y["meas_reliable"]
     assert np.degrees(angle_between(y["q_TC_est"], q)) <= 2.0 and np.linalg.norm(y["r_CT_C_est"] - R_TRUE) <= 0.1
+    est.step(0.0, 0.5, u)  # the same pair: nothing new
+    y = est.step(0.5, 0.5, {**u, "frame_count": 2, "t_capture": 0.5})  # the target at rest: the same view
+    assert y["track_state"] == 2 and y["meas_reliable"], est.last_classification
     # the paper's tracking from the same prior cannot find it: the ICP guard refuses, nothing is valid
     y = VisionEstimatorBlock({**prior, "acquisition": False}).initialize(0.0, u)
     assert y["track_state"] == 1 and not y["est_valid"]

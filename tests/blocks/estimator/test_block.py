@@ -59,9 +59,14 @@ def test_rendered_pair_gives_pose_within_limits(pairs, name):
     r, q = POSES[name]
     est = VisionEstimatorBlock(_guess(name))
     y = est.initialize(0.0, _u(pairs[name]))
-    assert y["meas_reliable"] and y["est_valid"] and y["images_processed"] == 1, est.last_classification
+    # the first fix initialises the filters: valid, but labelled only once a second image confirms it
+    assert y["est_valid"] and not y["meas_reliable"] and y["images_processed"] == 1, est.last_classification
     assert y["n_points"] >= 100 and y["n_model_points"] >= 100 and 0 < y["icp_residual"] <= 0.2
     assert np.linalg.norm(y["r_CT_C_est"] - r) <= 0.2
+    assert np.degrees(angle_between(y["q_TC_est"], q)) <= 2.0
+    est.step(0.0, 0.5, _u(pairs[name]))  # the same pair: nothing new
+    y = est.step(0.5, 0.5, _u(pairs[name], frame=2, t_capture=0.5))  # the target at rest: the same view
+    assert y["meas_reliable"] and y["images_processed"] == 2, est.last_classification
     assert np.degrees(angle_between(y["q_TC_est"], q)) <= 2.0
 
 
@@ -99,9 +104,13 @@ def test_bad_images_and_inputs_are_flagged_and_coasted(pairs):
         assert y["images_processed"] == k + 2, case  # the first image plus each bad one
         for name in ("r_CT_C_est", "q_TC_est", "omega_IT_T_est", "P_diag"):
             np.testing.assert_allclose(y[name], y_ref[name], rtol=1e-12, atol=1e-12, err_msg=case)
-    # and a good pair afterwards is fused again
+    # four unreliable images in a row lost the track: a good pair afterwards is acquired again,
+    # and the next one confirms it (labelled)
     k += 1
     y = bad.step(float(k), 1.0, _u(pairs["facing"], frame=k + 2, t_capture=float(k)))
+    assert y["est_valid"] and not y["meas_reliable"], bad.last_classification
+    assert bad.last_classification == "ok (initialised, acquired)"
+    y = bad.step(float(k + 1), 1.0, _u(pairs["facing"], frame=k + 3, t_capture=float(k + 1)))
     assert y["meas_reliable"], bad.last_classification
 
 
@@ -111,7 +120,7 @@ def test_valid_only_between_first_image_and_covariance_bound(pairs):
     assert not y["est_valid"] and not y["meas_reliable"] and y["images_processed"] == 0
     np.testing.assert_allclose(y["r_CT_C_est"], _guess("facing")["r_CT_C0"])
     y = est.step(0.0, 0.5, _u(pairs["facing"], frame=1, t_capture=0.0))
-    assert y["est_valid"] and y["meas_reliable"]
+    assert y["est_valid"] and not y["meas_reliable"]  # valid at once; labelled only once confirmed
     # coasting with one image only: the rate is unknown (0.05 rad/s std), so
     # the attitude std passes valid_sigma_att = 0.2 rad after about 4 s
     for k in range(1, 12):
@@ -136,7 +145,7 @@ def test_latency_delays_the_estimate_and_replays_exactly(pairs):
     now.step(0.0, 0.5, u)
     y = late.step(0.5, 0.5, u)  # t + dt = 1.0 = t_capture + latency: released
     y_now = now.step(0.5, 0.5, u)
-    assert y["images_processed"] == 1 and y["est_valid"] and y["meas_reliable"]
+    assert y["images_processed"] == 1 and y["est_valid"] and not y["meas_reliable"]
     for k in ("r_CT_C_est", "v_TC_C_est", "q_TC_est", "omega_IT_T_est", "P_diag"):
         np.testing.assert_allclose(y[k], y_now[k], rtol=1e-9, atol=1e-12)
 

@@ -104,6 +104,7 @@ def test_outlier_gated_then_reinitialised_after_max_rejections():
     assert [r.reliable for r in reasons] == [False, False, True]
     assert reasons[0].reason.startswith("position gate") and "re-initialised" in reasons[2].reason
     np.testing.assert_allclose(f.outputs()["r_CT_C_est"], far, atol=1e-9)
+    assert not reasons[2].labelled  # the new track is unchecked until a tracking fix confirms it
     # an attitude outlier (20 deg) is caught by the attitude gate
     f.advance(3.0, 1.0)
     q_far = (Rotation.from_rotvec([0.35, 0.0, 0.0]) * Rotation.from_quat(Q_TC)).as_quat()
@@ -164,7 +165,10 @@ def test_initialisation_at_35_m_is_fused_but_not_labelled():
     v = far.fuse(_meas(0.0, r=[0.0, -35.0, 0.0]))
     assert v.reliable and v.initialised and not v.labelled and far.initialized
     near = _fusion(sigma_r_K=np.array([0.05, 0.05, 0.10]), D_KC=np.eye(3))
-    assert near.fuse(_meas(0.0)).labelled  # 18.7 m: 0.86 deg per axis
+    first = near.fuse(_meas(0.0))  # 18.7 m: 0.86 deg per axis, within the bound, but not yet checked
+    assert first.reliable and first.trusted is False and not first.labelled
+    near.advance(0.0, 5.0)
+    assert near.fuse(_meas(5.0)).labelled  # a tracking fix through the innovation gate confirms it
 
 
 def _converged_at_35m(R_att):
