@@ -23,8 +23,10 @@ the fusion, ``lambda_max(P) chi2_3(p) <= confidence_deg^2``. As
 3 dof for a consistent filter, a labelled estimate is more than
 ``confidence_deg`` off with probability below ``1 - p``. A fix that
 initialises the filters at 35 m (ICP noise ~2.5 deg per axis) is fused but
-not labelled; it is labelled once enough images have been averaged. The
-track state follows fusion, not the label.
+not labelled; it is labelled once enough images have been averaged. A fix
+that (re)initialised the filters is never labelled: it was gated against
+nothing (:meth:`rpo.blocks.estimator.fusion.Fusion.fuse`). The track state
+follows fusion, not the label.
 """
 
 from __future__ import annotations

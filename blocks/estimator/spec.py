@@ -30,8 +30,9 @@ SPEC = BlockSpec(
              "validity bounds", default=False, kind="boolean"),
         Port("track_state", "1", 1, "0 lost (acquisition found no unambiguous pose), 1 acquiring, 2 tracking",
              default=1, kind="integer"),
-        Port("meas_reliable", "1", 1, "the latest released image measurement was reliable and fused, and the "
-             "estimate after it is trusted within 5 deg (rpo.blocks.estimator.reliability.is_trusted)",
+        Port("meas_reliable", "1", 1, "the latest released image measurement was reliable and fused, confirmed an "
+             "earlier fix through the innovation gate, and the estimate after it is trusted within 5 deg "
+             "(rpo.blocks.estimator.reliability.is_trusted)",
              default=False, kind="boolean"),
         Port("n_points", "1", 1, "measured stereo points given to ICP (latest image)", default=0, kind="integer"),
         Port("n_model_points", "1", 1, "front-surface model points (latest image)", default=0, kind="integer"),

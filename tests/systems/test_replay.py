@@ -122,7 +122,8 @@ def test_rpo_run_replay_stops_after_the_last_pair_with_a_report(saved, tmp_path)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())["values"]
     assert summary["simulated_time"] == 25.5  # the last pair at 25 s, one replay step after it
-    assert summary["images_processed"] == 6 and summary["measurements_reliable"] == 6
+    # every pair fused; the first initialises and is labelled only when the second confirms it
+    assert summary["images_processed"] == 6 and summary["measurements_reliable"] == 5
     assert summary["est_position_error_median"] < 0.2 and summary["est_attitude_error_median"] < 3.0
     assert (out / "estimate_vs_truth.png").is_file()
 

@@ -48,7 +48,8 @@ def test_nominal_run_converges_and_is_never_falsely_reliable(smoke):
     nominal = rows[0]
     assert nominal["converged"] == 1.0 and nominal["passed"]
     assert nominal["att_err_final"] <= 2.0 and nominal["pos_err_final"] <= 0.2
-    assert nominal["reliable_images"] >= 2 and nominal["false_reliable"] == 0  # of 3 images
+    # images at 0 s and 5 s: the first initialises (unlabelled until confirmed), the second confirms it
+    assert nominal["reliable_images"] == 1 and nominal["false_reliable"] == 0
     # the estimator's step time per image (wall time, so only its order is checked on a shared machine)
     assert all(0.0 < r["cycle_time"] < r["wall_time"] for r in rows)
     for r in rows:  # the table's pass flag is the convergence verdict
