@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from rpo.blocks.errors import PortError
 from rpo.blocks.estimator import subpixel
 from rpo.blocks.estimator.front_surface import FrontSurfaceModel
 from rpo.blocks.estimator.image_quality import check_glare, relative_config
@@ -185,3 +186,40 @@ def test_refinement_with_the_smoothed_band_equals_whole_image_smoothing(lit_patc
     ref = subpixel.refine_disparity(left, right, shift, 17, 1.0, dark=8, pixels=pixels, gate=None)
     assert np.array_equal(fast, ref)
     assert np.median(np.abs(fast[pixels] - 16.6)) < 0.1  # the refinement did move the values
+
+
+class _InTurn:
+    """The mirrored search run at once on the caller's thread (the code before it went beside)."""
+
+    def __init__(self, fn, *args):
+        self._out = fn(*args)
+
+    def result(self):
+        return self._out
+
+
+@pytest.mark.parametrize("refine", [False, True])
+def test_mirrored_search_beside_gives_the_map_of_the_searches_in_turn(rendered, refine, monkeypatch):
+    from rpo.blocks.estimator import stereo
+
+    left, right, _, _, n_disp = rendered
+    config = dataclasses.replace(StereoConfig(), num_disparities=n_disp)
+    beside = disparity_map(left, right, config, refine=refine)
+    monkeypatch.setattr(stereo, "_Beside", _InTurn)
+    in_turn = disparity_map(left, right, config, refine=refine)
+    assert np.count_nonzero(beside) > 1000
+    np.testing.assert_array_equal(beside, in_turn)
+    # the left-right check is applied: without it more pixels survive
+    unchecked = disparity_map(left, right, dataclasses.replace(config, lr_max_diff=-1), refine=refine)
+    assert np.count_nonzero(unchecked) > np.count_nonzero(beside)
+
+
+def test_an_error_of_the_search_beside_is_raised_in_the_caller():
+    from rpo.blocks.estimator.stereo import _Beside
+
+    def bad(x):
+        raise PortError(f"broken search: {x}")
+
+    with pytest.raises(PortError, match="broken search: 3"):
+        _Beside(bad, 3).result()
+    assert _Beside(lambda a, b: a + b, 2, 5).result() == 7
