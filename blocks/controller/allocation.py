@@ -74,12 +74,29 @@ class ThrusterAllocator:
         F_C : (3,) ndarray
             Realised mean force in {C} [N]: ``F_thr[0::2] - F_thr[1::2]``.
         """
-        req = np.empty(6)
-        _clip(F_cmd_C, 0.0, self.F_max, out=req[0::2])
-        _clip(-F_cmd_C, 0.0, self.F_max, out=req[1::2])
-        if self.quantised:
-            req = self._quantise(req, dt)
-        return req, req[0::2] - req[1::2]
+        F_thr, F_C = np.empty(6), np.empty(3)
+        self.allocate_into(F_cmd_C, dt, F_thr, F_C)
+        return F_thr, F_C
+
+    def allocate_into(self, F_cmd_C: np.ndarray, dt: float, F_thr: np.ndarray, F_C: np.ndarray) -> None:
+        """:meth:`allocate` into given arrays (the block's one output array: no copies).
+
+        Parameters
+        ----------
+        F_cmd_C : (3,) ndarray
+            Commanded force in {C} [N].
+        dt : float
+            Hold interval of the command [s], > 0.
+        F_thr : (6,) ndarray
+            Written: the mean force of each thruster [N].
+        F_C : (3,) ndarray
+            Written: the realised mean force in {C} [N].
+        """
+        _clip(F_cmd_C, 0.0, self.F_max, out=F_thr[0::2])
+        _clip(-F_cmd_C, 0.0, self.F_max, out=F_thr[1::2])
+        if self.min_impulse > 0.0 or self.on_quantum > 0.0:  # self.quantised, without the property call
+            F_thr[:] = self._quantise(F_thr, dt)
+        np.subtract(F_thr[0::2], F_thr[1::2], out=F_C)
 
     def _quantise(self, f_req: np.ndarray, dt: float) -> np.ndarray:
         J_max = self.F_max * dt

@@ -39,7 +39,7 @@ from rpo.blocks.controller.spec import ATT_LAW_LOS_RATE, SPEC, SYNC_CLOSEST
 from rpo.blocks.controller.synchronise import SyncSchedule, blended_reference, rotate_frozen
 from rpo.blocks.errors import ParameterError
 from rpo.blocks.jit import load_kernels
-from rpo.blocks.ports import Block, coerce
+from rpo.blocks.ports import Block, FlatOutputs, coerce
 from rpo.blocks.scene.rig import R_LOS_C
 
 _ZERO3 = np.zeros(3)
@@ -102,6 +102,7 @@ class ControllerBlock(Block):
         self._f_T = np.asarray(p["los_point_T"], dtype=float).copy()
         self._L = np.asarray(R_LOS_C, dtype=float).copy()
         self._T_min = -p["T_max"]
+        self._T_max = p["T_max"]
 
     # -- Block contract -----------------------------------------------------
     def initialize(self, t0: float, u: Mapping[str, Any]) -> dict[str, Any]:
@@ -119,16 +120,26 @@ class ControllerBlock(Block):
     def accept_inputs(cls, u: Mapping[str, Any]) -> dict[str, Any]:
         """Coerce inputs by size and type, letting NaN through (handled as unsafe).
 
+        Float64 vectors of the right shape (what the FMU wrapper hands over) are
+        taken as they are, not copied: the block keeps no reference to its inputs.
+
         Raises
         ------
         PortError
             Only for a wrong size or type (a wiring error, not a value).
         """
-        return {p.name: coerce(p, u[p.name], check_finite=False) if p.name in u else p.default_value()
-                for p in cls.spec.inputs}
+        out = {}
+        for name, shape in _VECTOR_INPUTS:
+            value = u.get(name)
+            if type(value) is not np.ndarray or value.dtype != np.float64 or value.shape != shape:
+                return {p.name: coerce(p, u[p.name], check_finite=False) if p.name in u else p.default_value()
+                        for p in cls.spec.inputs}
+            out[name] = value
+        out["est_valid"] = bool(u["est_valid"]) if "est_valid" in u else _EST_VALID_DEFAULT
+        return out
 
     # -- the control law ----------------------------------------------------
-    def control(self, time: float, hold: float, u: Mapping[str, Any]) -> dict[str, Any]:
+    def control(self, time: float, hold: float, u: Mapping[str, Any]) -> FlatOutputs:
         """Command for the interval starting at ``time``, held for ``hold``.
 
         Parameters
@@ -142,58 +153,66 @@ class ControllerBlock(Block):
 
         Returns
         -------
-        dict
-            Every output port of the spec.
+        FlatOutputs
+            Every output port of the spec; the real ones are views of one array
+            (``kernels.control_law``'s layout), so the output check and the FMU
+            read it once.
         """
-        p, k = self.params, self._k
+        k = self._k
+        y = np.empty(k.N_OUT)  # every real output, in the spec's order, then the commands F, T
         q_TC = np.empty(4)
         usable = k.usable(bool(u["est_valid"]), u["r_CT_C"], u["v_TC_C"], u["q_TC"], u["omega_IT_T"], q_TC)
         w_T = u["omega_IT_T"] if usable else _ZERO3
         w_dot = np.empty(3)
         k.omega_dot(w_T, self._I_T, self._I_T_inv, w_dot)
-        r_req, v_req, a_req, out = self._reference(time, hold, w_T, w_dot, usable)
+        ref = self._reference(time, hold, w_T, w_dot, usable, y)
         w_C = u["omega_IC_C"]
         gyro_ok = math.isfinite(w_C[0]) and math.isfinite(w_C[1]) and math.isfinite(w_C[2])
         if not usable:
             self.alloc.reset()
-            F_cmd = np.zeros(3)
-            T_cmd = sm.reaching_law(w_C, p["alpha_a"], p["I_C"], p["eps_a"]) if gyro_ok else np.zeros(3)
-            out.update(self._last, safe_mode=True)
+            y[k.F:k.F + 3] = 0.0
+            p = self.params
+            y[k.T:k.T + 3] = sm.reaching_law(w_C, p["alpha_a"], p["I_C"], p["eps_a"]) if gyro_ok else 0.0
+            y[k.THETA:k.R_E + 3] = self._last  # theta_LOS, S_p, S_a, r_e_C hold their last valid values
         else:
             # the law in one compiled call, the same bits as sliding_mode's numpy (kernels.py)
-            y = np.empty(k.N_OUT)
             k.control_law(np.concatenate((u["r_CT_C"], u["v_TC_C"], u["omega_IT_T"], w_C, q_TC)),
-                          np.array((r_req, v_req, a_req)), self._prm, self._I_C, self._f_T, self._L, w_dot, y)
-            F_cmd, T_cmd = y[k.F:k.F + 3], y[k.T:k.T + 3]
-            S_a = y[k.S_A:k.S_A + 3] if gyro_ok else self._last["S_a"]
+                          ref, self._prm, self._I_C, self._f_T, self._L, w_dot, y)
             if not gyro_ok:
-                T_cmd = np.zeros(3)
-            self._last = {"S_p": y[k.S_P:k.S_P + 3], "r_e_C": y[k.R_E:k.R_E + 3], "S_a": S_a,
-                          "theta_LOS": float(y[k.THETA])}
-            out.update(self._last, safe_mode=not gyro_ok)
-        F_thr, F_C = self.alloc.allocate(F_cmd, hold)
-        out.update(F_C=F_C, F_thr=F_thr, T_C=_clip(T_cmd, self._T_min, p["T_max"]))
+                y[k.S_A:k.S_A + 3] = self._last[k.S_A - k.THETA:k.S_A - k.THETA + 3]
+                y[k.T:k.T + 3] = 0.0
+            self._last = y[k.THETA:k.R_E + 3].copy()
+        self.alloc.allocate_into(y[k.F:k.F + 3], hold, y[k.F_THR:k.F_THR + 6], y[k.F_C:k.F_C + 3])
+        _clip(y[k.T:k.T + 3], self._T_min, self._T_max, out=y[k.T_C:k.T_C + 3])
+        out = FlatOutputs(F_C=y[0:3], T_C=y[3:6], theta_LOS=float(y[6]), S_p=y[7:10], S_a=y[10:13],
+                          r_e_C=y[13:16], r_req_T=y[16:19], v_req_T=y[19:22], F_thr=y[22:28],
+                          safe_mode=not (usable and gyro_ok), sync_fraction=float(y[28]),
+                          a_sync_req=float(y[29]), sync_feasible=bool(y[29] <= self._a_avail))
+        out.flat = y[:k.N_REAL]
         return out
 
-    def _reference(self, time, hold, w_T, w_dot, usable):
-        """Guidance reference in {T} (blended when synchronising) and its outputs."""
+    def _reference(self, time, hold, w_T, w_dot, usable, y):
+        """Guidance reference in {T} (blended when synchronising), rows r, v, a.
+
+        Writes ``r_req_T``, ``v_req_T``, ``sync_fraction`` and ``a_sync_req`` into ``y``.
+        """
+        k = self._k
         w = self.table.reference(time)
-        a_sync = self._k.hold_acceleration(w[0], w_T, w_dot)
-        out = {"a_sync_req": a_sync, "sync_feasible": bool(a_sync <= self._a_avail)}
+        y[k.A_SYNC] = k.hold_acceleration(w[0], w_T, w_dot)
         if self.sync is None:
-            r, v, a = w
-            out["sync_fraction"] = 1.0
+            ref = np.array(w)
+            y[k.SYNC_FRACTION] = 1.0
         else:
             if self._D_TR is None and usable:
                 self._D_TR = np.eye(3)  # {R}: {T} frozen at the first usable estimate
             D_TR = np.eye(3) if self._D_TR is None else self._D_TR
             s = self.sync.fraction(time)
-            r, v, a = blended_reference(w, s, D_TR, w_T, w_dot)
+            ref = np.array(blended_reference(w, s, D_TR, w_T, w_dot))
             if usable:
                 self._D_TR = rotate_frozen(D_TR, w_T, hold)
-            out["sync_fraction"] = s[0]
-        out.update(r_req_T=r, v_req_T=v)
-        return r, v, a, out
+            y[k.SYNC_FRACTION] = s[0]
+        y[k.R_REQ:k.V_REQ + 3] = ref[0:2].reshape(6)
+        return ref
 
     def _design_check(self):
         """Feasibility of the hold at ``omega_IT_T_design`` (``None``: no rate given)."""
@@ -214,5 +233,10 @@ class ControllerBlock(Block):
         return design_check(points, w0, self._I_T, horizon, limits, np.asarray(p["I_C"], dtype=float))
 
     @staticmethod
-    def _zero_diagnostics() -> dict[str, Any]:
-        return {"S_p": np.zeros(3), "S_a": np.zeros(3), "r_e_C": np.zeros(3), "theta_LOS": 0.0}
+    def _zero_diagnostics() -> np.ndarray:
+        # theta_LOS, S_p, S_a, r_e_C as they lie in the output array (kernels' layout)
+        return np.zeros(10)
+
+
+_VECTOR_INPUTS = tuple((p.name, (p.size,)) for p in SPEC.inputs if p.kind == "real")
+_EST_VALID_DEFAULT = bool(SPEC.port("est_valid").default_value())

@@ -25,9 +25,13 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-#: ``out`` layout of :func:`control_law`
-F, T, S_P, R_E, S_A, THETA = 0, 3, 6, 9, 12, 15
-N_OUT = 16
+#: ``out`` layout of :func:`control_law`: the block's ``N_REAL`` real outputs in the order of
+#: ``spec.outputs`` (so ``out[:N_REAL]`` is its ``FlatOutputs.flat``), then the force and
+#: torque commands ``F``, ``T`` before allocation and clipping
+F_C, T_C, THETA, S_P, S_A, R_E, R_REQ, V_REQ, F_THR, SYNC_FRACTION, A_SYNC = 0, 3, 6, 7, 10, 13, 16, 19, 22, 28, 29
+N_REAL = 30
+F, T = 30, 33
+N_OUT = 36
 #: ``prm`` layout of :func:`control_law`
 (K_P, ALPHA_P, EPS_P, M_C, K_A1, K_A2, ALPHA_A, EPS_A, POS_LAW, LOS_RATE) = range(10)
 N_PRM = 10
@@ -253,7 +257,8 @@ def control_law(u, ref, prm, I_C, f_T, L, w_dot, out):
     w_dot : (3,) ndarray
         Target angular acceleration in {T} [rad/s^2].
     out : (N_OUT,) ndarray
-        Results by the ``out`` layout (``F``, ``T``, ``S_P``, ``R_E``, ``S_A``, ``THETA``).
+        Results by the ``out`` layout: ``F``, ``T``, ``S_P``, ``R_E``, ``S_A``, ``THETA`` (the
+        other places are left as they were).
     """
     r, v, w, w_C, q = u[0:3], u[3:6], u[6:9], u[9:12], u[12:16]
     D = np.empty((3, 3))
