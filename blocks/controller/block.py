@@ -103,6 +103,11 @@ class ControllerBlock(Block):
         self._L = np.asarray(R_LOS_C, dtype=float).copy()
         self._T_min = -p["T_max"]
         self._T_max = p["T_max"]
+        # what never changes in a run, in step_law's layout; the reference is fixed in {T} and
+        # the thrust ideal unless synchronising or quantising (those take the Python path)
+        self._cst = np.concatenate((self._I_C, self._f_T, self._L, self._I_T.reshape(9),
+                                    self._I_T_inv.reshape(9), [self.alloc.F_max], self._T_max))
+        self._fixed_ref = self.sync is None and not self.alloc.quantised
 
     # -- Block contract -----------------------------------------------------
     def initialize(self, t0: float, u: Mapping[str, Any]) -> dict[str, Any]:
@@ -160,6 +165,28 @@ class ControllerBlock(Block):
         """
         k = self._k
         y = np.empty(k.N_OUT)  # every real output, in the spec's order, then the commands F, T
+        if self._fixed_ref:  # no synchronisation, ideal thrusters: the step in one compiled call
+            ref = np.array(self.table.reference(time))
+            y[k.SYNC_FRACTION] = 1.0
+            done = k.step_law(bool(u["est_valid"]), u["r_CT_C"], u["v_TC_C"], u["q_TC"], u["omega_IT_T"],
+                              u["omega_IC_C"], ref, self._prm, self._cst, self._last, y)
+            if done == k.STEP_UNUSABLE:
+                self._coast(hold, u["omega_IC_C"], y)
+            safe = done != k.STEP_DONE
+        else:
+            safe = self._control_python(time, hold, u, y)
+        out = FlatOutputs(F_C=y[0:3], T_C=y[3:6], theta_LOS=float(y[6]), S_p=y[7:10], S_a=y[10:13],
+                          r_e_C=y[13:16], r_req_T=y[16:19], v_req_T=y[19:22], F_thr=y[22:28],
+                          safe_mode=safe, sync_fraction=float(y[28]), a_sync_req=float(y[29]),
+                          sync_feasible=bool(y[29] <= self._a_avail))
+        out.flat = y[:k.N_REAL]
+        return out
+
+    def _control_python(self, time: float, hold: float, u: Mapping[str, Any], y: np.ndarray) -> bool:
+        """The step in Python calls around :func:`kernels.control_law` (synchronised or
+        quantised; the reference :func:`kernels.step_law` is tested against); writes ``y``,
+        returns ``safe_mode``."""
+        k = self._k
         q_TC = np.empty(4)
         usable = k.usable(bool(u["est_valid"]), u["r_CT_C"], u["v_TC_C"], u["q_TC"], u["omega_IT_T"], q_TC)
         w_T = u["omega_IT_T"] if usable else _ZERO3
@@ -167,29 +194,34 @@ class ControllerBlock(Block):
         k.omega_dot(w_T, self._I_T, self._I_T_inv, w_dot)
         ref = self._reference(time, hold, w_T, w_dot, usable, y)
         w_C = u["omega_IC_C"]
-        gyro_ok = math.isfinite(w_C[0]) and math.isfinite(w_C[1]) and math.isfinite(w_C[2])
         if not usable:
-            self.alloc.reset()
-            y[k.F:k.F + 3] = 0.0
-            p = self.params
-            y[k.T:k.T + 3] = sm.reaching_law(w_C, p["alpha_a"], p["I_C"], p["eps_a"]) if gyro_ok else 0.0
-            y[k.THETA:k.R_E + 3] = self._last  # theta_LOS, S_p, S_a, r_e_C hold their last valid values
-        else:
-            # the law in one compiled call, the same bits as sliding_mode's numpy (kernels.py)
-            k.control_law(np.concatenate((u["r_CT_C"], u["v_TC_C"], u["omega_IT_T"], w_C, q_TC)),
-                          ref, self._prm, self._I_C, self._f_T, self._L, w_dot, y)
-            if not gyro_ok:
-                y[k.S_A:k.S_A + 3] = self._last[k.S_A - k.THETA:k.S_A - k.THETA + 3]
-                y[k.T:k.T + 3] = 0.0
-            self._last = y[k.THETA:k.R_E + 3].copy()
+            self._coast(hold, w_C, y)
+            return True
+        # the law in one compiled call, the same bits as sliding_mode's numpy (kernels.py)
+        k.control_law(np.concatenate((u["r_CT_C"], u["v_TC_C"], u["omega_IT_T"], w_C, q_TC)),
+                      ref, self._prm, self._I_C, self._f_T, self._L, w_dot, y)
+        gyro_ok = math.isfinite(w_C[0]) and math.isfinite(w_C[1]) and math.isfinite(w_C[2])
+        if not gyro_ok:
+            y[k.S_A:k.S_A + 3] = self._last[k.S_A - k.THETA:k.S_A - k.THETA + 3]
+            y[k.T:k.T + 3] = 0.0
+        self._last = y[k.THETA:k.R_E + 3].copy()
+        self._allocate(hold, y)
+        return not gyro_ok
+
+    def _coast(self, hold: float, w_C: np.ndarray, y: np.ndarray) -> None:
+        """Safe mode into ``y``: no thrust, gyro rate damping, the diagnostics held."""
+        k, p = self._k, self.params
+        gyro_ok = math.isfinite(w_C[0]) and math.isfinite(w_C[1]) and math.isfinite(w_C[2])
+        self.alloc.reset()
+        y[k.F:k.F + 3] = 0.0
+        y[k.T:k.T + 3] = sm.reaching_law(w_C, p["alpha_a"], p["I_C"], p["eps_a"]) if gyro_ok else 0.0
+        y[k.THETA:k.R_E + 3] = self._last  # theta_LOS, S_p, S_a, r_e_C hold their last valid values
+        self._allocate(hold, y)
+
+    def _allocate(self, hold: float, y: np.ndarray) -> None:
+        k = self._k
         self.alloc.allocate_into(y[k.F:k.F + 3], hold, y[k.F_THR:k.F_THR + 6], y[k.F_C:k.F_C + 3])
         _clip(y[k.T:k.T + 3], self._T_min, self._T_max, out=y[k.T_C:k.T_C + 3])
-        out = FlatOutputs(F_C=y[0:3], T_C=y[3:6], theta_LOS=float(y[6]), S_p=y[7:10], S_a=y[10:13],
-                          r_e_C=y[13:16], r_req_T=y[16:19], v_req_T=y[19:22], F_thr=y[22:28],
-                          safe_mode=not (usable and gyro_ok), sync_fraction=float(y[28]),
-                          a_sync_req=float(y[29]), sync_feasible=bool(y[29] <= self._a_avail))
-        out.flat = y[:k.N_REAL]
-        return out
 
     def _reference(self, time, hold, w_T, w_dot, usable, y):
         """Guidance reference in {T} (blended when synchronising), rows r, v, a.

@@ -265,3 +265,80 @@ def control_law(u, ref, prm, I_C, f_T, L, w_dot, out):
     dcm(q, D)
     _position(r, v, w, w_dot, D, ref, prm, out)
     _attitude(r, v, w, w_C, q, D, prm, I_C, f_T, L, out)
+
+
+#: ``cst`` layout of :func:`step_law`: parameters that do not change during a run
+(C_I_C, C_F_T, C_L, C_I_T, C_I_T_INV, C_F_MAX, C_T_MAX) = 0, 3, 6, 9, 18, 27, 28
+N_CST = 31
+#: what :func:`step_law` did
+STEP_DONE, STEP_NO_GYRO, STEP_UNUSABLE = 0, 1, 2
+
+
+@njit(cache=True)
+def clip(x, lo, hi):
+    """``np.clip`` of one float, the same bits: ``x`` kept when equal (-0.0 stays), NaN kept."""
+    m = lo if x < lo else x
+    return hi if m > hi else m
+
+
+@njit(cache=True)
+def step_law(est_valid, r, v, q, w, w_C, ref, prm, cst, last, out):
+    """The block's whole step for a fixed reference and ideal thrusters, in one call.
+
+    What ``ControllerBlock.control`` does in Python calls (``usable``,
+    ``omega_dot``, ``hold_acceleration``, :func:`control_law`, the allocation
+    without quantisation, the torque clip), the same operations in the same
+    order, so the same bits. An unusable estimate returns early: the block's
+    Python path then coasts (safe mode).
+
+    Parameters
+    ----------
+    est_valid : bool
+        The ``est_valid`` input.
+    r, v, q, w, w_C : ndarray
+        ``r_CT_C``, ``v_TC_C``, ``q_TC`` (as given), ``omega_IT_T``, ``omega_IC_C``.
+    ref : (3, 3) ndarray
+        Rows ``r_req_T, v_req_T, a_req_T`` of the guidance (fixed in {T}).
+    prm : (N_PRM,) ndarray
+        Gains by the ``prm`` layout.
+    cst : (N_CST,) ndarray
+        Inertias, aim point, boresight, thruster and torque limits by the ``cst`` layout.
+    last : (10,) ndarray
+        ``theta_LOS, S_p, S_a, r_e_C`` of the last usable step; updated when used.
+    out : (N_OUT,) ndarray
+        Every place of the ``out`` layout, except ``SYNC_FRACTION`` and, for an
+        unusable estimate, the law's and the allocation's.
+
+    Returns
+    -------
+    int
+        ``STEP_DONE``; ``STEP_NO_GYRO`` (a non-finite gyro: zero torque, ``S_a``
+        held); ``STEP_UNUSABLE`` (nothing of the law written).
+    """
+    u = np.empty(16)
+    ok = usable(est_valid, r, v, q, w, u[12:16])
+    w_T = np.zeros(3)
+    if ok:
+        w_T[:] = w
+    w_dot = np.empty(3)
+    omega_dot(w_T, cst[C_I_T:C_I_T + 9].reshape((3, 3)), cst[C_I_T_INV:C_I_T_INV + 9].reshape((3, 3)), w_dot)
+    out[A_SYNC] = hold_acceleration(ref[0], w_T, w_dot)
+    for i in range(3):
+        out[R_REQ + i], out[V_REQ + i] = ref[0, i], ref[1, i]
+    if not ok:
+        return STEP_UNUSABLE
+    u[0:3], u[3:6], u[6:9], u[9:12] = r, v, w, w_C
+    control_law(u, ref, prm, cst[C_I_C:C_I_C + 3], cst[C_F_T:C_F_T + 3], cst[C_L:C_L + 3], w_dot, out)
+    done = STEP_DONE
+    if not (math.isfinite(w_C[0]) and math.isfinite(w_C[1]) and math.isfinite(w_C[2])):
+        done = STEP_NO_GYRO
+        for i in range(3):
+            out[S_A + i], out[T + i] = last[S_A - THETA + i], 0.0
+    last[:] = out[THETA:R_E + 3]
+    f_max = cst[C_F_MAX]
+    for i in range(3):  # ThrusterAllocator.allocate_into, ideal throttling
+        out[F_THR + 2 * i] = clip(out[F + i], 0.0, f_max)
+        out[F_THR + 2 * i + 1] = clip(-out[F + i], 0.0, f_max)
+        out[F_C + i] = out[F_THR + 2 * i] - out[F_THR + 2 * i + 1]
+        out[T_C + i] = clip(out[T + i], -cst[C_T_MAX + i], cst[C_T_MAX + i])
+    return done
