@@ -1,0 +1,107 @@
+"""Where the estimator's far-range attitude error comes from: stereo depth, not ICP or the model.
+
+Not a test (about 20 s on an idle 2-core machine). For random target attitudes at each range,
+lit from the camera's side, one stereo pair is rendered and measured **from the true pose**
+(so acquisition, the filters and the prediction play no part):
+
+* ``stereo``: the estimator's own measurement (stereo points, two-pass ICP);
+* ``true disparity``: the same pixels, reprojected at the renderer's true disparity
+  (``fx b / z`` from its depth map), then the same ICP. What is left is ICP, the
+  front-surface model and the point sampling;
+* ``stereo, window edges out``: stereo points whose SAD window holds a crease or the
+  silhouette (the true depth map's Laplacian) dropped, to test whether window mixing at
+  edges is the cause.
+
+It also splits the stereo error into its rotation about the line of sight (which a
+silhouette term would see) and perpendicular to it.
+
+    .venv/bin/python bench/bench_far_range.py                 # 18.7, 25 and 35 m, 16 poses each
+    .venv/bin/python bench/bench_far_range.py --ranges 35 --poses 32
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import cv2
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+BORESIGHT_C = np.array([0.0, -1.0, 0.0])  # the camera looks along -Y_C (docs/conventions.md)
+
+
+def _poses(n: int, seed: int):
+    """Random target attitudes and Sun directions on the camera's side (a lit view)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        q = Rotation.random(random_state=rng.integers(1 << 30)).as_quat()
+        sun = rng.normal(size=3)
+        sun /= np.linalg.norm(sun)
+        if np.dot(sun, -BORESIGHT_C) < 0.3:
+            sun = sun - 1.5 * BORESIGHT_C
+            sun /= np.linalg.norm(sun)
+        yield q, sun
+
+
+def _error_deg(q_est: np.ndarray, q_true: np.ndarray) -> np.ndarray:
+    """Error rotation vector in {C} [deg] of an estimated q_TC against the truth."""
+    return np.degrees((Rotation.from_quat(q_true).inv() * Rotation.from_quat(q_est)).as_rotvec())
+
+
+def at_range(z: float, n: int, seed: int) -> dict[str, np.ndarray]:
+    """Attitude errors [deg] of the three point sets over ``n`` poses at range ``z`` [m]."""
+    from rpo.blocks.estimator.block import VisionEstimatorBlock
+    from rpo.blocks.estimator.stereo import reproject
+    from rpo.renderer.render import Renderer
+
+    ren = Renderer()
+    rig, r = ren.rig, z * BORESIGHT_C
+    pipe = VisionEstimatorBlock({"r_CT_C0": list(r), "q_TC0": [0.0, 0.0, 0.0, 1.0]}).pipeline
+    window = np.ones((pipe.stereo.window, pipe.stereo.window), np.uint8)
+    out: dict[str, list] = {"stereo": [], "true disparity": [], "stereo, window edges out": [], "los": [], "perp": []}
+    for q, sun in _poses(n, seed):
+        frame = ren.render(r, q, sun)
+        surf = pipe.front_surface(q, r)
+        st = pipe.match(frame.left, frame.right, surf, pipe.nearest_depth(q, r))
+        u, v = st.pixels[:, 0].astype(int), st.pixels[:, 1].astype(int)
+        depth = frame.depth[v, u]
+        on = np.isfinite(depth)
+        d_true = np.where(on, rig.fx * rig.baseline / np.where(on, depth, 1.0), st.disparity[v, u])
+        p_true = reproject(st.pixels[:, 0], st.pixels[:, 1], d_true, rig) @ np.asarray(rig.D_KC, float)
+        dep = np.where(np.isfinite(frame.depth), frame.depth, 1e3).astype(np.float32)
+        edge = cv2.dilate((np.abs(cv2.Laplacian(dep, cv2.CV_32F, ksize=3)) > 0.15).astype(np.uint8), window) > 0
+        inner = ~edge[v, u]
+        for name, pts in (("stereo", st.points_C), ("true disparity", p_true),
+                          ("stereo, window edges out", st.points_C[inner])):
+            res = pipe.register_points(pts, q, r, surf) if len(pts) >= pipe.icp_config.min_points else None
+            e = _error_deg(res.q_TC, q) if res is not None and res.ok else np.full(3, np.nan)
+            out[name].append(np.linalg.norm(e))
+            if name == "stereo":
+                out["los"].append(abs(e @ BORESIGHT_C))
+                out["perp"].append(np.linalg.norm(e - (e @ BORESIGHT_C) * BORESIGHT_C))
+    return {k: np.array(x, float) for k, x in out.items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the error of each point set per range."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--ranges", type=float, nargs="+", default=[18.7, 25.0, 35.0], help="ranges [m]")
+    p.add_argument("--poses", type=int, default=16, help="random poses per range")
+    p.add_argument("--seed", type=int, default=5)
+    args = p.parse_args(argv)
+    print("ICP attitude error from the true pose [deg]: median / mean / max (failed fits)")
+    for z in args.ranges:
+        e = at_range(z, args.poses, args.seed)
+        print(f"{z:5.1f} m")
+        for name in ("stereo", "true disparity", "stereo, window edges out"):
+            x = e[name]
+            print(f"  {name:26s} {np.nanmedian(x):5.2f} / {np.nanmean(x):5.2f} / {np.nanmax(x):5.2f}"
+                  f"  ({int(np.isnan(x).sum())} failed)")
+        print(f"  stereo error about the line of sight {np.nanmedian(e['los']):.2f}, perpendicular to it "
+              f"{np.nanmedian(e['perp']):.2f} (medians)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
