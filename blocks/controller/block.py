@@ -108,6 +108,7 @@ class ControllerBlock(Block):
         self._cst = np.concatenate((self._I_C, self._f_T, self._L, self._I_T.reshape(9),
                                     self._I_T_inv.reshape(9), [self.alloc.F_max], self._T_max))
         self._fixed_ref = self.sync is None and not self.alloc.quantised
+        self._tab = self.table.rows()
 
     # -- Block contract -----------------------------------------------------
     def initialize(self, t0: float, u: Mapping[str, Any]) -> dict[str, Any]:
@@ -166,10 +167,10 @@ class ControllerBlock(Block):
         k = self._k
         y = np.empty(k.N_OUT)  # every real output, in the spec's order, then the commands F, T
         if self._fixed_ref:  # no synchronisation, ideal thrusters: the step in one compiled call
-            ref = np.array(self.table.reference(time))
             y[k.SYNC_FRACTION] = 1.0
             done = k.step_law(bool(u["est_valid"]), u["r_CT_C"], u["v_TC_C"], u["q_TC"], u["omega_IT_T"],
-                              u["omega_IC_C"], ref, self._prm, self._cst, self._last, y)
+                              u["omega_IC_C"], self._tab, self.table.segment(time), self._prm, self._cst,
+                              self._last, y)
             if done == k.STEP_UNUSABLE:
                 self._coast(hold, u["omega_IC_C"], y)
             safe = done != k.STEP_DONE

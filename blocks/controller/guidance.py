@@ -95,13 +95,42 @@ class WaypointTable:
             Position [m] and its first and second time derivatives taken in
             {T} [m/s, m/s^2], all in {T}.
         """
-        t, r = self._t, self.r_T
+        k, moving, s, v_scale, a_scale = self.segment(time)
+        if not moving:
+            return self.r_T[k].copy(), np.zeros(3), np.zeros(3)
+        delta = self._delta[k]
+        return self.r_T[k] + s * delta, v_scale * delta, a_scale * delta
+
+    def segment(self, time: float) -> tuple[int, bool, float, float, float]:
+        """Where ``time`` falls in the table, as :meth:`reference` and the compiled step use it.
+
+        Parameters
+        ----------
+        time : float
+            Simulation time [s].
+
+        Returns
+        -------
+        k : int
+            Waypoint index: the segment from waypoint ``k``, or the end point held.
+        moving : bool
+            False at an end point: the reference is ``r_T[k]`` at rest.
+        s, v_scale, a_scale : float
+            The reference is ``r_T[k] + s d``, velocity ``v_scale d``, acceleration
+            ``a_scale d``, with ``d = r_T[k + 1] - r_T[k]`` [1, 1/s, 1/s^2].
+        """
+        t = self._t
         if time <= t[0] or len(t) == 1:
-            return r[0].copy(), np.zeros(3), np.zeros(3)
+            return 0, False, 0.0, 0.0, 0.0
         if time >= t[-1]:
-            return r[-1].copy(), np.zeros(3), np.zeros(3)
+            return len(t) - 1, False, 0.0, 0.0, 0.0
         k = bisect_right(t, time) - 1
         duration = t[k + 1] - t[k]
-        delta = self._delta[k]
         s, ds, dds = smoothstep5((time - t[k]) / duration)
-        return r[k] + s * delta, (ds / duration) * delta, (dds / duration**2) * delta
+        return k, True, s, ds / duration, dds / duration**2
+
+    def rows(self) -> np.ndarray:
+        """``(n, 6)`` rows ``r_T[k], d_k`` (``d`` of the last row 0), for the compiled step."""
+        delta = np.zeros((len(self.t), 3))
+        delta[:len(self._delta)] = self._delta
+        return np.ascontiguousarray(np.hstack((self.r_T, delta)))

@@ -282,14 +282,15 @@ def clip(x, lo, hi):
 
 
 @njit(cache=True)
-def step_law(est_valid, r, v, q, w, w_C, ref, prm, cst, last, out):
+def step_law(est_valid, r, v, q, w, w_C, tab, seg, prm, cst, last, out):
     """The block's whole step for a fixed reference and ideal thrusters, in one call.
 
-    What ``ControllerBlock.control`` does in Python calls (``usable``,
-    ``omega_dot``, ``hold_acceleration``, :func:`control_law`, the allocation
-    without quantisation, the torque clip), the same operations in the same
-    order, so the same bits. An unusable estimate returns early: the block's
-    Python path then coasts (safe mode).
+    What ``ControllerBlock.control`` does in Python calls (the guidance's
+    vectors, ``usable``, ``omega_dot``, ``hold_acceleration``,
+    :func:`control_law`, the allocation without quantisation, the torque
+    clip), the same operations in the same order, so the same bits. An
+    unusable estimate returns early: the block's Python path then coasts
+    (safe mode).
 
     Parameters
     ----------
@@ -297,8 +298,10 @@ def step_law(est_valid, r, v, q, w, w_C, ref, prm, cst, last, out):
         The ``est_valid`` input.
     r, v, q, w, w_C : ndarray
         ``r_CT_C``, ``v_TC_C``, ``q_TC`` (as given), ``omega_IT_T``, ``omega_IC_C``.
-    ref : (3, 3) ndarray
-        Rows ``r_req_T, v_req_T, a_req_T`` of the guidance (fixed in {T}).
+    tab : (n, 6) ndarray
+        The waypoint table's rows ``r_T[k], d_k`` (``WaypointTable.rows``).
+    seg : tuple
+        ``WaypointTable.segment(time)``: ``k, moving, s, v_scale, a_scale``.
     prm : (N_PRM,) ndarray
         Gains by the ``prm`` layout.
     cst : (N_CST,) ndarray
@@ -315,6 +318,14 @@ def step_law(est_valid, r, v, q, w, w_C, ref, prm, cst, last, out):
         ``STEP_DONE``; ``STEP_NO_GYRO`` (a non-finite gyro: zero torque, ``S_a``
         held); ``STEP_UNUSABLE`` (nothing of the law written).
     """
+    k, moving, s, v_scale, a_scale = seg
+    ref = np.zeros((3, 3))  # WaypointTable.reference: r_T[k] + s d, v_scale d, a_scale d
+    for i in range(3):
+        if moving:
+            d = tab[k, 3 + i]
+            ref[0, i], ref[1, i], ref[2, i] = tab[k, i] + s * d, v_scale * d, a_scale * d
+        else:
+            ref[0, i] = tab[k, i]
     u = np.empty(16)
     ok = usable(est_valid, r, v, q, w, u[12:16])
     w_T = np.zeros(3)

@@ -57,6 +57,8 @@ def _inputs(rng, n):
     {},
     {"pos_law": 3, "att_law": 0, "los_point_T": [0.2, -0.1, 0.3]},
     {"pos_law": 0, "wp_n": 2, "wp_t": [0, 5, 6, 7, 8, 9, 10, 11], "T_max": [1e-4, 2e-3, 5e-3]},
+    {"wp_n": 4, "wp_t": [10, 20, 30, 45, 50, 51, 52, 53], "wp_r_T": [0, 18, 0, 0, 18, 5, 3, 18, 5] + [0] * 15},
+    {"wp_n": 1},
 ])
 def test_one_call_step_same_bits_as_the_python_path(params):
     fast, slow = ControllerBlock(params), ControllerBlock(params)
