@@ -3,6 +3,7 @@
 Not a test: the nominal run takes ~10 s on an idle 2-core machine, the 200-run campaign ~20 min.
 
     .venv/bin/python bench/bench_envelope.py                       # the nominal case only
+    .venv/bin/python bench/bench_envelope.py --seeds 8             # and its spread over camera seeds
     .venv/bin/python bench/bench_envelope.py --table out/campaigns/estimator_envelope
     .venv/bin/rpo campaign estimator_envelope --workers 2          # makes that table
 
@@ -46,6 +47,25 @@ def nominal() -> None:
           f"{v['false_reliable']:.0f} of {v['measurements_reliable']}")
 
 
+def seed_spread(n: int) -> None:
+    """The nominal case again with ``n`` other camera noise seeds: how far its numbers move by noise alone.
+
+    The "today" references are one seed's numbers; a change that moves them by less than this
+    spread is not distinguishable from the sensor noise.
+    """
+    import rpo
+
+    rows = []
+    for seed in range(1, n + 1):
+        v = rpo.run("motion_estimation", set={"camera.seed": seed}).summary
+        rows.append([v[k] for k in NOMINAL])
+        print(f"  camera.seed={seed}: " + ", ".join(f"{k} {x:.3f}" for k, x in zip(NOMINAL, rows[-1])))
+    a = np.array(rows)
+    print(f"nominal over {n} camera seeds (min / median / max):")
+    for j, key in enumerate(NOMINAL):
+        print(f"  {key:28s} {a[:, j].min():.3f} / {np.median(a[:, j]):.3f} / {a[:, j].max():.3f}")
+
+
 def campaign(folder: str) -> None:
     """Print a campaign table's outcome against issue 11's targets."""
     from rpo.systems.campaign.envelope import bin_label, condition_metrics, pooled_rate, summary_keys
@@ -76,9 +96,13 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--table", default=None, help="a campaign folder of estimator_envelope to judge")
     p.add_argument("--no-nominal", action="store_true", help="skip the nominal run")
+    p.add_argument("--seeds", type=int, default=0, metavar="N",
+                   help="also run the nominal case with camera seeds 1..N and print the spread")
     args = p.parse_args(argv)
     if not args.no_nominal:
         nominal()
+    if args.seeds:
+        seed_spread(args.seeds)
     if args.table:
         campaign(args.table)
     return 0
