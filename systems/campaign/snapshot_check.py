@@ -20,10 +20,9 @@ __all__ = ["interface", "check_snapshot"]
 
 def interface(fmu: Path) -> dict[str, tuple[int, str, str]]:
     """Variable name -> (value reference, type, causality) of an FMU's modelDescription."""
-    from fmpy import read_model_description
+    from rpo.systems.structure import variables  # the one reader of FMU variables (cached per file and mtime)
 
-    md = read_model_description(str(fmu), validate=False)
-    return {v.name: (v.valueReference, v.type, v.causality) for v in md.modelVariables}
+    return {name: (v.valueReference, v.type, v.causality) for name, v in variables(fmu).items()}
 
 
 def _difference(old: dict, new: dict) -> str | None:
