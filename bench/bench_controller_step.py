@@ -1,10 +1,12 @@
 """The controller's step on the main job's own inputs: this tree against a git revision.
 
-    python bench/bench_controller_step.py [--stop 300] [--against REV] [--n 7]
+    python bench/bench_controller_step.py [--stop 300] [--against REV] [--n 7] [--runs 1]
 
-1. Runs ``proximity`` for ``--stop`` seconds in this process with
-   ``ControllerBlock.step`` wrapped: records every step's inputs and prints
-   the step's thread CPU time in place (the main job's modes and cache state).
+1. Runs ``proximity`` for ``--stop`` seconds in this process, ``--runs``
+   times with each revision's block in the controller FMU, alternating:
+   prints the thread CPU time of ``ControllerBlock.step`` and of the FMU's
+   ``do_step`` in place (the main job's modes and cache state), and records
+   every step's inputs (the copies, ~2 us a step, count in both figures, equally).
 2. Replays the recorded inputs through this tree's block and through the
    block of revision ``REV`` (its ``blocks/controller/block.py`` and
    ``kernels.py``; the rest from this tree), checks that every output of
@@ -36,16 +38,21 @@ import rpo  # noqa: E402
 from rpo.blocks.controller import block as ctl  # noqa: E402
 
 
-def record(stop: float) -> tuple[dict, list]:
-    """The controller's parameters and per-step ``(t, dt, u)`` in a ``proximity`` run."""
-    steps, cpu, params = [], [], {}
-    step, initialize = ctl.ControllerBlock.step, ctl.ControllerBlock.initialize
+def in_job(stop: float, cls) -> tuple[dict, list, float, float]:
+    """Run ``proximity`` for ``stop`` s with the controller FMU's block of class ``cls``.
+
+    Returns the block's parameters (with ``t0``, ``u0``), every step's
+    ``(t, dt, u)``, and the mean thread CPU time [s] of ``cls.step`` and of
+    the controller FMU's ``do_step`` (the camera's worker threads run meanwhile).
+    """
+    steps, cpu_block, params = [], [], {}
+    step, initialize = cls.step, cls.initialize
 
     def recording_step(self, t, dt, u):
         steps.append((t, dt, {k: np.array(v) if isinstance(v, np.ndarray) else v for k, v in u.items()}))
-        a = time.thread_time()  # this thread only: the camera's worker threads run meanwhile
+        a = time.thread_time()
         y = step(self, t, dt, u)
-        cpu.append(time.thread_time() - a)
+        cpu_block.append(time.thread_time() - a)
         return y
 
     def recording_initialize(self, t0, u):
@@ -53,15 +60,57 @@ def record(stop: float) -> tuple[dict, list]:
                                               for k, v in u.items()})
         return initialize(self, t0, u)
 
-    ctl.ControllerBlock.step, ctl.ControllerBlock.initialize = recording_step, recording_initialize
+    _install_fmu_hooks()
+    _FMU_HOOK.update(cls=cls, cpu=[])
+    cls.step, cls.initialize = recording_step, recording_initialize
     try:
         with tempfile.TemporaryDirectory() as out:
             rpo.run("proximity", stop_time=stop, out=out, progress=False)
     finally:
-        ctl.ControllerBlock.step, ctl.ControllerBlock.initialize = step, initialize
-    print(f"in the main job ({stop:g} s, {len(steps)} steps): ControllerBlock.step thread CPU "
-          f"mean {1e6 * np.mean(cpu):.1f} us, median {1e6 * np.median(cpu):.1f} us; "
-          f"{sum(not u['est_valid'] for _, _, u in steps)} steps with est_valid false")
+        cls.step, cls.initialize = step, initialize
+    return params, steps, float(np.mean(cpu_block)), float(np.mean(_FMU_HOOK["cpu"]))
+
+
+#: the controller FMU's block class for the next run, and its do_step times
+_FMU_HOOK: dict = {"cls": None, "cpu": []}
+
+
+def _install_fmu_hooks() -> None:
+    """Once per process: pythonfmu keeps the first ``do_step`` it finds, so patch it only once."""
+    from rpo.fmus._expose import BlockFmu  # noqa: PLC0415
+
+    if getattr(BlockFmu, "_bench_hooked", False):
+        return
+    initialize_block, do_step = BlockFmu._initialize_block, BlockFmu.do_step
+
+    def choosing_initialize_block(self):
+        if self.block_class.spec is ctl.SPEC:
+            self.block_class = _FMU_HOOK["cls"]  # this instance's block: the revision under test
+        initialize_block(self)
+
+    def timed_do_step(self, t, dt):
+        if self.block_class.spec is not ctl.SPEC:
+            return do_step(self, t, dt)
+        a = time.thread_time()
+        ok = do_step(self, t, dt)
+        _FMU_HOOK["cpu"].append(time.thread_time() - a)
+        return ok
+
+    BlockFmu._initialize_block, BlockFmu.do_step = choosing_initialize_block, timed_do_step
+    BlockFmu._bench_hooked = True
+
+
+def compare_in_job(stop: float, kits: dict, n: int) -> tuple[dict, list]:
+    """Main-job runs alternating the revisions; prints the best mean per step of each."""
+    best = {name: [float("inf")] * 2 for name in kits}
+    for _ in range(n):
+        for name, cls in kits.items():
+            params, steps, block, fmu = in_job(stop, cls)
+            best[name] = [min(best[name][0], block), min(best[name][1], fmu)]
+    print(f"in the main job ({stop:g} s, {len(steps)} steps, {sum(not u['est_valid'] for _, _, u in steps)} "
+          f"with est_valid false), thread CPU mean per step, best of {n} runs each, alternating:")
+    for name, (block, fmu) in best.items():
+        print(f"  {name}: ControllerBlock.step {1e6 * block:.1f} us, the FMU's do_step {1e6 * fmu:.1f} us")
     return params, steps
 
 
@@ -139,10 +188,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--stop", type=float, default=300.0, help="main-job seconds to record (default 300)")
     ap.add_argument("--against", metavar="REV", default="HEAD", help="revision to compare with (default HEAD)")
-    ap.add_argument("--n", type=int, default=7, help="timing rounds, best of N (default 7)")
+    ap.add_argument("--n", type=int, default=7, help="timing rounds of the replay, best of N (default 7)")
+    ap.add_argument("--runs", type=int, default=1, help="main-job runs per revision (default 1)")
     args = ap.parse_args(argv)
-    params, steps = record(args.stop)
     kits = {args.against: old_block_class(args.against), "this tree": ctl.ControllerBlock}
+    params, steps = compare_in_job(args.stop, kits, args.runs)
     outputs = {name: replay(cls, params, steps) for name, cls in kits.items()}
     print(f"outputs identical over {same_outputs(*outputs.values())} steps (every port, np.array_equal)")
     n = len(steps)
