@@ -134,15 +134,16 @@ class ControllerBlock(Block):
         PortError
             Only for a wrong size or type (a wiring error, not a value).
         """
-        out = {}
-        for name, shape in _VECTOR_INPUTS:
-            value = u.get(name)
-            if type(value) is not np.ndarray or value.dtype != np.float64 or value.shape != shape:
-                return {p.name: coerce(p, u[p.name], check_finite=False) if p.name in u else p.default_value()
-                        for p in cls.spec.inputs}
-            out[name] = value
-        out["est_valid"] = bool(u["est_valid"]) if "est_valid" in u else _EST_VALID_DEFAULT
-        return out
+        get = u.get
+        r, v, q, w, g = get("r_CT_C"), get("v_TC_C"), get("q_TC"), get("omega_IT_T"), get("omega_IC_C")
+        # one tuple comparison each for the types, shapes and dtypes: the per-port loop cost ~5 us
+        if (type(r), type(v), type(q), type(w), type(g)) != _ARRAYS \
+                or (r.shape, v.shape, q.shape, w.shape, g.shape) != _SHAPES \
+                or (r.dtype, v.dtype, q.dtype, w.dtype, g.dtype) != _DTYPES:
+            return {p.name: coerce(p, u[p.name], check_finite=False) if p.name in u else p.default_value()
+                    for p in cls.spec.inputs}
+        valid = bool(u["est_valid"]) if "est_valid" in u else _EST_VALID_DEFAULT
+        return {"r_CT_C": r, "v_TC_C": v, "q_TC": q, "omega_IT_T": w, "est_valid": valid, "omega_IC_C": g}
 
     # -- the control law ----------------------------------------------------
     def control(self, time: float, hold: float, u: Mapping[str, Any]) -> FlatOutputs:
@@ -271,5 +272,9 @@ class ControllerBlock(Block):
         return np.zeros(10)
 
 
-_VECTOR_INPUTS = tuple((p.name, (p.size,)) for p in SPEC.inputs if p.kind == "real")
+# the vector inputs as accept_inputs takes them without copies (the FMU wrapper's form)
+_VECTORS = ("r_CT_C", "v_TC_C", "q_TC", "omega_IT_T", "omega_IC_C")
+_ARRAYS = (np.ndarray,) * len(_VECTORS)
+_SHAPES = tuple((SPEC.port(name).size,) for name in _VECTORS)
+_DTYPES = (np.dtype(np.float64),) * len(_VECTORS)
 _EST_VALID_DEFAULT = bool(SPEC.port("est_valid").default_value())

@@ -87,3 +87,18 @@ def test_outputs_are_views_of_the_one_flat_array(params):
         if p.size > 1:
             assert np.shares_memory(y[p.name], y.flat), p.name
     assert {type(y[p.name]) for p in real if p.size == 1} == {float}
+
+
+def test_inputs_as_lists_or_arrays_give_the_same_bits():
+    from rpo.blocks.controller import block as module
+
+    assert set(module._VECTORS) == {p.name for p in SPEC.inputs if p.kind == "real"}
+    as_arrays, as_lists = ControllerBlock(), ControllerBlock()
+    for t, dt, u in _inputs(np.random.default_rng(4), 40):
+        listed = {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in u.items()}
+        assert as_arrays.accept_inputs(u)["r_CT_C"] is u["r_CT_C"]  # the fast path: no copy
+        a, b = as_arrays.step(t, dt, u), as_lists.step(t, dt, listed)
+        for name in a:
+            np.testing.assert_array_equal(_bits(a[name]), _bits(b[name]), err_msg=name)
+    partial = as_arrays.accept_inputs({"r_CT_C": np.zeros(3)})  # missing ports: their defaults
+    assert partial["est_valid"] is True and partial["q_TC"].tolist() == [0.0, 0.0, 0.0, 1.0]
