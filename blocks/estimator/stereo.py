@@ -30,15 +30,15 @@ rig centre, left camera at -b/2 x_K) and the chaser body frame {C},
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any, Callable
+from typing import Any
 
 import cv2
 import numpy as np
 
 from rpo.blocks.errors import ParameterError, PortError
+from rpo.blocks.estimator.beside import Beside
 from rpo.blocks.estimator.image_quality import check_glare, relative_config
 from rpo.blocks.estimator.stereo_config import StereoConfig  # re-exported: the stereo API in one import
 from rpo.blocks.estimator.stereo_roi import crop_pair
@@ -170,7 +170,7 @@ def disparity_map(left: np.ndarray, right: np.ndarray, config: StereoConfig, ref
         # Right-reference disparity by the flip trick: in mirrored images the
         # right view becomes a left view with the same positive disparities.
         # The search does not depend on the left one: it runs on a second core meanwhile.
-        mirrored = _Beside(_matcher(config, "mirrored").compute,
+        mirrored = Beside(_matcher(config, "mirrored").compute,
                            np.ascontiguousarray(right_f[:, ::-1]), np.ascontiguousarray(left_f[:, ::-1]))
     raw = _matcher(config).compute(left_f, right_f)  # int16, 1/16 px
     raw_r = mirrored.result() if mirrored is not None else None
@@ -197,36 +197,6 @@ def disparity_map(left: np.ndarray, right: np.ndarray, config: StereoConfig, ref
     if config.subpixel_refine if refine is None else refine:
         disp = refine_disparity(left, right, disp, config.window, config.subpixel_sigma, dark=config.dark_threshold)
     return disp
-
-
-class _Beside:
-    """``fn(*args)`` on a thread of its own, started now; :meth:`result` joins it.
-
-    ``cv2.StereoBM.compute`` releases the GIL, so the two searches of a pair
-    take about half the wall time on two cores (9.2 -> 4.8 ms measured on the
-    nominal crop, OpenCV's default two threads). A thread per call, not a pool:
-    nothing outlives the call, so there is nothing to shut down when an FMU is
-    freed, and the FMU is still driven from the master's thread only.
-    """
-
-    def __init__(self, fn: Callable[..., Any], *args: Any) -> None:
-        self._out: list[Any] = []
-        self._error: list[BaseException] = []
-        self._thread = threading.Thread(target=self._run, args=(fn, args), name="rpo-stereo-mirrored", daemon=True)
-        self._thread.start()
-
-    def _run(self, fn: Callable[..., Any], args: tuple) -> None:
-        try:
-            self._out.append(fn(*args))
-        except BaseException as exc:  # handed to the caller's thread by result()
-            self._error.append(exc)
-
-    def result(self) -> Any:
-        """The return value, once the thread has finished; its exception re-raised here."""
-        self._thread.join()
-        if self._error:
-            raise self._error[0]
-        return self._out[0]
 
 
 def _lr_consistent(raw: np.ndarray, raw_r_mirrored: np.ndarray, invalid_level: int, max_diff: float) -> np.ndarray:

@@ -205,7 +205,7 @@ def test_mirrored_search_beside_gives_the_map_of_the_searches_in_turn(rendered, 
     left, right, _, _, n_disp = rendered
     config = dataclasses.replace(StereoConfig(), num_disparities=n_disp)
     beside = disparity_map(left, right, config, refine=refine)
-    monkeypatch.setattr(stereo, "_Beside", _InTurn)
+    monkeypatch.setattr(stereo, "Beside", _InTurn)
     in_turn = disparity_map(left, right, config, refine=refine)
     assert np.count_nonzero(beside) > 1000
     np.testing.assert_array_equal(beside, in_turn)
@@ -215,11 +215,11 @@ def test_mirrored_search_beside_gives_the_map_of_the_searches_in_turn(rendered, 
 
 
 def test_an_error_of_the_search_beside_is_raised_in_the_caller():
-    from rpo.blocks.estimator.stereo import _Beside
+    from rpo.blocks.estimator.beside import Beside
 
     def bad(x):
         raise PortError(f"broken search: {x}")
 
     with pytest.raises(PortError, match="broken search: 3"):
-        _Beside(bad, 3).result()
-    assert _Beside(lambda a, b: a + b, 2, 5).result() == 7
+        Beside(bad, 3).result()
+    assert Beside(lambda a, b: a + b, 2, 5).result() == 7
