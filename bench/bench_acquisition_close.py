@@ -64,7 +64,7 @@ def run(variant: str, data: list[dict]) -> str:
     right = wrong = 0
     cpu = []
     for c in data:
-        z_near = max(float(np.linalg.norm(c["prior_r"])) - p.radius - 3.0, 1.0)  # as MeasurementPipeline.acquire
+        z_near = max(float(np.linalg.norm(c["prior_r"])) - p.front.radius - 3.0, 1.0)  # as MeasurementPipeline.acquire
         t0 = time.process_time()
         st = p.match(c["left"], c["right"], None, z_near)
         a = p.acquisition.acquire(st.points_C, c["prior_q"], c["prior_r"])

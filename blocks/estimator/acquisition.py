@@ -262,7 +262,6 @@ class Acquisition:
         # a sparse model for the ~60 coarse fits: its visibility tests cost a sixth of the dense one's
         self.coarse = FrontSurfaceModel(model, config.coarse_samples, seed=seed)
         self.fine, self.rig, self.icp_config, self.config, self.seed = fine, rig, icp_config, config, int(seed)
-        self.radius = float(np.linalg.norm(self.coarse.vertices_T, axis=1).max())  # [m] about the {T} origin
 
     def acquire(self, points_C: np.ndarray, q_prior: np.ndarray, r_prior: np.ndarray) -> AcquisitionResult:
         """Pose of the target from stereo points alone.
@@ -295,7 +294,7 @@ class Acquisition:
         distance = float(np.linalg.norm(P_all.mean(axis=0)))  # [m] to the measured surface
         rho = max(distance / 20.0, 1.0)
         cfg = replace(cfg, truncation=cfg.truncation * rho**2)
-        if distance * 0.5 * self.rig.width / self.rig.fx > self.radius:
+        if distance * 0.5 * self.rig.width / self.rig.fx > self.coarse.radius:
             # the whole target fits in the view: the centroid match holds, no slides (the
             # acquisitions beyond ~14 m stay those of before)
             cfg = replace(cfg, slides=0)

@@ -89,6 +89,7 @@ class FrontSurfaceModel:
         self.points_T = np.ascontiguousarray(pts, dtype=float)
         self.normals_T = np.ascontiguousarray(nrm, dtype=float)
         self.vertices_T = np.asarray(self.mesh.vertices, dtype=float)
+        self.radius = float(np.linalg.norm(self.vertices_T, axis=1).max())  # [m] farthest vertex from the {T} origin
         # n . (X - c) < 0  <=>  n . c > n . X: n . X once, so each pose costs one (m, 3) @ (3,)
         self._nX = np.einsum("ij,ij->i", self.normals_T, self.points_T)
         self._plane_origins = np.asarray(self.mesh.triangles[:, 0, :], dtype=float)

@@ -112,7 +112,6 @@ class MeasurementPipeline:
         self.front = FrontSurfaceModel(model, n_model_samples, seed=seed)
         self.n_model_points, self.use_roi, self.seed = int(n_model_points), bool(use_roi), int(seed)
         self.auto_disparities = bool(auto_disparities)
-        self.radius = float(np.linalg.norm(self.front.vertices_T, axis=1).max())  # [m] about the {T} origin
         self.acquisition = Acquisition(model, rig, icp_config, self.front, acquisition, seed)
 
     def decode(self, img_left: Any, img_right: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -276,7 +275,7 @@ class MeasurementPipeline:
             with _stopwatch(ms, "acquisition"):
                 left, right = self.decode(img_left, img_right)
                 # the prior range may be metres off: search from 3 m nearer than its nearest point
-                z_near = max(float(np.linalg.norm(r0)) - self.radius - 3.0, 1.0)
+                z_near = max(float(np.linalg.norm(r0)) - self.front.radius - 3.0, 1.0)
                 st = self.match(left, right, None, z_near if self.auto_disparities else None)
                 found = self.acquisition.acquire(st.points_C, q0, r0)
         except PortError as exc:
