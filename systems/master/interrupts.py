@@ -51,7 +51,8 @@ def _stop(signum: int) -> KeyboardInterrupt:
     return Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
 
 
-def _on_sigterm(signum, frame) -> None:
+def _on_stop(signum, frame) -> None:
+    """The handler of SIGTERM and Ctrl-C: record the request inside FMU code, else raise it."""
     if _state["raised"]:
         return  # already stopping: a second SIGTERM must not cut the clean-up short
     # deferred: only recorded, unless this is the second request (an FMU that never returns)
@@ -68,13 +69,13 @@ def orderly_stop() -> Iterator[None]:
     Does nothing outside the main thread or when already installed (a run
     inside the command line); the previous handlers are restored on exit.
     """
-    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGTERM) is _on_sigterm:
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGTERM) is _on_stop:
         yield
         return
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    previous = signal.signal(signal.SIGTERM, _on_stop)
     previous_xfsz = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     # Ctrl-C deferred the same way, unless Python ignores it (started in the background)
-    previous_int = signal.signal(signal.SIGINT, _on_sigterm) \
+    previous_int = signal.signal(signal.SIGINT, _on_stop) \
         if signal.getsignal(signal.SIGINT) is signal.default_int_handler else None
     _state.update(requested=False, raised=False)
     try:

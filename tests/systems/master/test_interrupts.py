@@ -49,7 +49,7 @@ def test_an_ignored_ctrl_c_stays_ignored_and_handlers_are_restored():
     term_before = signal.getsignal(signal.SIGTERM)
     with orderly_stop():
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
-        assert signal.getsignal(signal.SIGTERM) is interrupts._on_sigterm
+        assert signal.getsignal(signal.SIGTERM) is interrupts._on_stop
         with deferred():
             signal.raise_signal(signal.SIGINT)
         check()  # nothing was recorded
@@ -59,5 +59,5 @@ def test_an_ignored_ctrl_c_stays_ignored_and_handlers_are_restored():
 
 def test_ctrl_c_handler_is_installed_and_given_back():
     with orderly_stop():
-        assert signal.getsignal(signal.SIGINT) is interrupts._on_sigterm
+        assert signal.getsignal(signal.SIGINT) is interrupts._on_stop
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
