@@ -17,6 +17,7 @@ silhouette term would see) and perpendicular to it.
 
     .venv/bin/python bench/bench_far_range.py                 # 18.7, 25 and 35 m, 16 poses each
     .venv/bin/python bench/bench_far_range.py --ranges 35 --poses 32
+    .venv/bin/python bench/bench_far_range.py --poses 48 --set icp_robust_k=0   # plain least squares
 """
 
 from __future__ import annotations
@@ -49,17 +50,21 @@ def _error_deg(q_est: np.ndarray, q_true: np.ndarray) -> np.ndarray:
     return np.degrees((Rotation.from_quat(q_true).inv() * Rotation.from_quat(q_est)).as_rotvec())
 
 
-def at_range(z: float, n: int, seed: int) -> dict[str, np.ndarray]:
-    """Attitude errors [deg] of the three point sets over ``n`` poses at range ``z`` [m]."""
+def at_range(z: float, n: int, seed: int, params: dict | None = None) -> dict[str, np.ndarray]:
+    """Attitude errors [deg] of the three point sets over ``n`` poses at range ``z`` [m].
+
+    ``params``: more estimator parameters (``--set``), e.g. ``{"stereo_window": 13}``.
+    """
     from rpo.blocks.estimator.block import VisionEstimatorBlock
     from rpo.blocks.estimator.stereo import reproject
     from rpo.renderer.render import Renderer
 
     ren = Renderer()
     rig, r = ren.rig, z * BORESIGHT_C
-    pipe = VisionEstimatorBlock({"r_CT_C0": list(r), "q_TC0": [0.0, 0.0, 0.0, 1.0]}).pipeline
+    pipe = VisionEstimatorBlock({"r_CT_C0": list(r), "q_TC0": [0.0, 0.0, 0.0, 1.0], **(params or {})}).pipeline
     window = np.ones((pipe.stereo.window, pipe.stereo.window), np.uint8)
-    out: dict[str, list] = {"stereo": [], "true disparity": [], "stereo, window edges out": [], "los": [], "perp": []}
+    out: dict[str, list] = {"stereo": [], "true disparity": [], "stereo, window edges out": [], "los": [], "perp": [],
+                            "position": []}
     for q, sun in _poses(n, seed):
         frame = ren.render(r, q, sun)
         surf = pipe.front_surface(q, r)
@@ -78,6 +83,7 @@ def at_range(z: float, n: int, seed: int) -> dict[str, np.ndarray]:
             e = _error_deg(res.q_TC, q) if res is not None and res.ok else np.full(3, np.nan)
             out[name].append(np.linalg.norm(e))
             if name == "stereo":
+                out["position"].append(np.linalg.norm(res.r_CT_C - r) if res is not None and res.ok else np.nan)
                 out["los"].append(abs(e @ BORESIGHT_C))
                 out["perp"].append(np.linalg.norm(e - (e @ BORESIGHT_C) * BORESIGHT_C))
     return {k: np.array(x, float) for k, x in out.items()}
@@ -89,15 +95,21 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ranges", type=float, nargs="+", default=[18.7, 25.0, 35.0], help="ranges [m]")
     p.add_argument("--poses", type=int, default=16, help="random poses per range")
     p.add_argument("--seed", type=int, default=5)
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="an estimator parameter, e.g. --set icp_robust_k=0 --set stereo_window=13")
     args = p.parse_args(argv)
-    print("ICP attitude error from the true pose [deg]: median / mean / max (failed fits)")
+    params = {k: float(v) if "." in v or "e" in v else int(v) for k, v in (a.split("=", 1) for a in args.set)}
+    print(f"ICP attitude error from the true pose [deg]: median / mean / RMS / max (failed fits); {params or 'defaults'}")
     for z in args.ranges:
-        e = at_range(z, args.poses, args.seed)
+        e = at_range(z, args.poses, args.seed, params)
         print(f"{z:5.1f} m")
         for name in ("stereo", "true disparity", "stereo, window edges out"):
             x = e[name]
-            print(f"  {name:26s} {np.nanmedian(x):5.2f} / {np.nanmean(x):5.2f} / {np.nanmax(x):5.2f}"
-                  f"  ({int(np.isnan(x).sum())} failed)")
+            print(f"  {name:26s} {np.nanmedian(x):5.2f} / {np.nanmean(x):5.2f} / {np.sqrt(np.nanmean(x * x)):5.2f}"
+                  f" / {np.nanmax(x):5.2f}  ({int(np.isnan(x).sum())} failed)")
+        pos = e["position"]
+        print(f"  stereo position error [m] median / RMS / max {np.nanmedian(pos):.3f} / "
+              f"{np.sqrt(np.nanmean(pos * pos)):.3f} / {np.nanmax(pos):.3f}")
         print(f"  stereo error about the line of sight {np.nanmedian(e['los']):.2f}, perpendicular to it "
               f"{np.nanmedian(e['perp']):.2f} (medians)")
     return 0

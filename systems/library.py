@@ -75,6 +75,9 @@ PROXIMITY_ESTIMATOR = {
     "q_TC0": ([0.0, 0.0, 0.0, 1.0], "expected relative attitude at the first image"),
     "v_TC_H0": ([18.0 * N_ORBIT, 0.0, 0.0], "velocity guess: at rest in {T}"),
     "latency_s": (0.0, "image-processing latency; the paper's lab took 7-16 s, set e.g. 2.0 to study it"),
+    "max_tumble_rate": (0.01, "the paper's target is inertially fixed (the campaign's residual tumble is 0.0115 "
+                              "deg/s): 0.01 rad/s bounds it 50 times over, so the image after the first fix is "
+                              "tracked, not acquired again"),
 }
 PROXIMITY_CONTROLLER = {
     "m_C": (3.59, "chaser mass, paper Table 2 (eq. 6)"),

@@ -28,6 +28,11 @@ Acquisition searches instead:
    competitor (more than ``distinct_deg`` away) scores at least
    ``ambiguity_ratio`` times worse; otherwise the view is reported ambiguous
    (a near-symmetric view), never as a confident pose.
+7. **Reach** (``within_deg``, the rate check only): an image acquired a few
+   seconds after an acquisition cannot show the target turned further than
+   its largest rate allows, so poses beyond that reach of the prediction
+   neither compete nor win. At close range the bus's 180 deg twins are
+   otherwise as good as the truth, and a fast tumble needs the rate check.
 
 The caller then measures the image once more from the acquired pose with the
 tracking pipeline (ROI, front surface, reliability checks), so an acquired
@@ -237,6 +242,15 @@ def _distinct(ranked: list, k: int, deg: float) -> list:
     return kept
 
 
+def _within(q_ref: np.ndarray, deg: float | None):
+    """Filter of ranked (score, q, r) lists: the entries within ``deg`` of ``q_ref`` (all if None)."""
+    if deg is None or deg >= 180.0:
+        return lambda ranked: ranked
+    ref = Rotation.from_quat(q_ref)
+    return lambda ranked: [h for h in ranked
+                           if np.degrees((ref.inv() * Rotation.from_quat(h[1])).magnitude()) <= deg]
+
+
 class Acquisition:
     """Global pose search over SO(3), prepared once per block (module docstring).
 
@@ -263,7 +277,8 @@ class Acquisition:
         self.coarse = FrontSurfaceModel(model, config.coarse_samples, seed=seed)
         self.fine, self.rig, self.icp_config, self.config, self.seed = fine, rig, icp_config, config, int(seed)
 
-    def acquire(self, points_C: np.ndarray, q_prior: np.ndarray, r_prior: np.ndarray) -> AcquisitionResult:
+    def acquire(self, points_C: np.ndarray, q_prior: np.ndarray, r_prior: np.ndarray,
+                within_deg: float | None = None) -> AcquisitionResult:
         """Pose of the target from stereo points alone.
 
         Parameters
@@ -273,6 +288,12 @@ class Acquisition:
         q_prior, r_prior : (4,) and (3,) ndarray
             Prior quaternion {C}->{T} and position in {C} [m]: one hypothesis,
             and what is returned when nothing is found.
+        within_deg : float, optional
+            Only poses within this angle of ``q_prior`` compete [deg]: the
+            reach of a target whose rate is bounded, since an attitude fixed
+            moments before (the rate check after an acquisition). A symmetry
+            twin turned 180 deg away is then no competitor, and no answer
+            either. None: the whole of SO(3).
 
         Returns
         -------
@@ -298,7 +319,8 @@ class Acquisition:
             # the whole target fits in the view: the centroid match holds, no slides (the
             # acquisitions beyond ~14 m stay those of before)
             cfg = replace(cfg, slides=0)
-        ranked = _coarse(P, self.coarse, self.rig, qs, cfg, coarse_cfg, self.seed)
+        reach = _within(q0, within_deg)
+        ranked = reach(_coarse(P, self.coarse, self.rig, qs, cfg, coarse_cfg, self.seed))
         refined = []
         for _, q, r in _distinct(ranked, cfg.n_refine, cfg.distinct_deg):
             res, fs = register(P_all, self.fine, self.rig, q, r, icp_cfg, 1000, passes=2)
@@ -307,7 +329,7 @@ class Acquisition:
         refined.sort(key=lambda h: h[0])
         if refined and cfg.n_twins:
             refined = self._with_twins(refined, P, P_all, cfg, coarse_cfg)
-        best = _distinct(refined, 2, cfg.distinct_deg)
+        best = _distinct(reach(refined), 2, cfg.distinct_deg)
         if not best:
             return AcquisitionResult(False, "no attitude hypothesis fitted the stereo points", q0, r0,
                                      hypotheses=len(qs))

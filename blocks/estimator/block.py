@@ -26,6 +26,8 @@ the start and after a track loss, :mod:`rpo.blocks.estimator.track`).
 
 from __future__ import annotations
 
+import math
+
 from typing import Any, Mapping
 
 import numpy as np
@@ -40,11 +42,17 @@ from rpo.blocks.estimator.reliability import ReliabilityConfig
 from rpo.blocks.estimator.spec import SPEC
 from rpo.blocks.estimator.stereo import StereoConfig
 from rpo.blocks.estimator.track import TRACKING, TrackConfig, TrackMonitor
-from rpo.blocks.frames import canonical
+from rpo.blocks.frames import angle_between, canonical
 from rpo.blocks.ports import Block, coerce
 from rpo.blocks.scene.calibration import read_calibration
 from rpo.blocks.scene.rig import StereoRig
 from rpo.blocks.scene.target import target_from_spec
+
+
+#: [deg] added to the rate check's reach: the error of the fix the prediction carries forward
+REACH_MARGIN_DEG = 15.0
+#: [deg] a tracking fit and an acquisition of the same image closer than this are the same pose
+RATE_CHECK_AGREE_DEG = 10.0
 
 
 def _configs(p: Mapping[str, Any]) -> tuple[StereoRig, StereoConfig, IcpConfig, ReliabilityConfig]:
@@ -53,10 +61,15 @@ def _configs(p: Mapping[str, Any]) -> tuple[StereoRig, StereoConfig, IcpConfig, 
         StereoRig(p["width"], p["height"], p["hfov_deg"], p["baseline"])
     stereo = StereoConfig(window=p["stereo_window"], num_disparities=p["stereo_num_disparities"] or 48,
                           thin_fraction=p["stereo_thin_fraction"], max_points=p["stereo_max_points"], seed=p["seed"])
+    far = p["stereo_window_far"]
+    if far and (far % 2 != 1 or not 5 <= far <= 51):
+        raise ParameterError(f"estimator: stereo_window_far={far} (0, or odd in 5..51)")
     icp = IcpConfig(max_iterations=p["icp_max_iterations"], tolerance=p["icp_tolerance"], variant=p["icp_variant"],
-                    max_rotation_deg=p["icp_max_rotation_deg"], max_translation=p["icp_max_translation"])
+                    max_rotation_deg=p["icp_max_rotation_deg"], max_translation=p["icp_max_translation"],
+                    robust_k=p["icp_robust_k"])
     rel = ReliabilityConfig(min_points=p["min_points"], max_residual=p["max_icp_residual"],
-                            gate_probability=p["gate_probability"])
+                            gate_probability=p["gate_probability"],
+                            max_fit_sigma_deg=math.degrees(p["max_fit_sigma_att"]))
     return rig, stereo, icp, rel
 
 
@@ -89,7 +102,8 @@ class VisionEstimatorBlock(Block):
         self.pipeline = MeasurementPipeline(
             self.model, self.rig, stereo, icp, rel, p["n_model_samples"], p["n_front_points"], p["use_roi"],
             p["seed"], auto_disparities=p["stereo_num_disparities"] == 0,
-            acquisition=AcquisitionConfig(ambiguity_ratio=p["acquisition_ambiguity_ratio"]))
+            acquisition=AcquisitionConfig(ambiguity_ratio=p["acquisition_ambiguity_ratio"]),
+            far_window=p["stereo_window_far"])
         self.track_config = TrackConfig(p["acquisition"], p["track_loss_unreliable"], p["track_blackout_s"])
         D_CK = self.rig.D_KC.T
         self.fusion_config = FusionConfig(
@@ -177,12 +191,34 @@ class VisionEstimatorBlock(Block):
                                     kind="acquire" if how == "acquire" else "track")
         if how == "acquire":
             return self.pipeline.acquire(t_cap, u["img_left"], u["img_right"], q_pred, r_pred)
+        if how == "rate":
+            return self._rate_check(t_cap, u, q_pred, r_pred)
+        return self.pipeline.measure(t_cap, u["img_left"], u["img_right"], q_pred, r_pred)
+
+    def _rate_check(self, t_cap: float, u: dict[str, Any], q_pred: np.ndarray, r_pred: np.ndarray) -> ImageMeasurement:
+        """The image after an acquisition: tracked, and acquired again when the prediction may be far off.
+
+        The prediction carries the acquired attitude forward at the rate guess, so at a fast tumble
+        it can be tens of degrees off, and a tracking fit from it can stop in a wrong minimum that
+        the filters' wide rate uncertainty still lets through the gate. So unless the target cannot
+        have turned beyond the tracking fit's own guard (``icp_max_rotation_deg``) since the fix,
+        the image is acquired again, within the poses the target can have reached
+        (``max_tumble_rate``): a symmetry twin turned 180 deg away cannot answer. The tracking fit
+        stands when it passes the gates and the acquisition finds nothing unambiguous that differs
+        from it by more than ``RATE_CHECK_AGREE_DEG``; otherwise the acquired fix sets the rate from
+        the two fixes (:meth:`rpo.blocks.estimator.fusion.Fusion.fuse`).
+        """
         m = self.pipeline.measure(t_cap, u["img_left"], u["img_right"], q_pred, r_pred)
-        if how == "rate" and not self.fusion.would_pass(m):
-            # the rate guessed at the acquisition did not predict this image (a fast tumble): acquire it too
-            fix = self.pipeline.acquire(t_cap, u["img_left"], u["img_right"], q_pred, r_pred, kind="rate")
-            return fix if fix.ok else m
-        return m
+        passes = self.fusion.would_pass(m)
+        turn = self.fusion.turn_since_fix(t_cap, self.params["max_tumble_rate"])
+        reach = None if turn is None else math.degrees(turn) + REACH_MARGIN_DEG
+        if passes and reach is not None and reach <= self.params["icp_max_rotation_deg"]:
+            return m  # the truth is within the tracking fit's own reach of the prediction
+        fix = self.pipeline.acquire(t_cap, u["img_left"], u["img_right"], q_pred, r_pred, kind="rate",
+                                    within_deg=reach)
+        if passes and (not fix.ok or math.degrees(angle_between(fix.q_TC, m.q_TC)) <= RATE_CHECK_AGREE_DEG):
+            return m  # tracked, and nothing unambiguous says otherwise: fused (and gated) as tracking
+        return fix if fix.ok else m  # fuse() gates a tracking fit that failed the prediction
 
     def _outputs(self) -> dict[str, Any]:
         p = self.params

@@ -291,6 +291,18 @@ class Fusion:
         self._replay(m.t_capture, k)
         return verdict
 
+    def turn_since_fix(self, t: float, max_rate: float) -> float | None:
+        """Largest rotation [rad] of the target away from the prediction at ``t`` since the last fix.
+
+        The prediction carries the fix forward at the filter's rate (the
+        guess, right after an acquisition); the truth can differ from it by at
+        most ``(max_rate + |omega_est|) (t - t_fix)``. None without a fix.
+        """
+        if self.fix is None or not self.initialized or t < self.fix[0]:
+            return None
+        omega = float(np.linalg.norm(self.att.omega_IT_T))
+        return (float(max_rate) + omega) * (t - self.fix[0])
+
     def would_pass(self, m: ImageMeasurement) -> bool:
         """Whether a measurement would pass the gates now (nothing changes).
 

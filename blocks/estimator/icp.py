@@ -87,6 +87,12 @@ class IcpConfig:
     point_weight : float
         Point-to-plane only: weight of an added point-to-point term (0 = pure
         point-to-plane); a small value stops sliding along flat faces.
+    robust_k : float
+        Point-to-plane only: Cauchy weights ``1 / (1 + (r / (robust_k s))^2)``
+        on the point-to-plane residuals ``r``, ``s`` their robust scale
+        (1.4826 x median |r|), so the heavy tail of the stereo depth errors
+        pulls less; 2.385 is the Cauchy constant of 95 % efficiency on
+        Gaussian residuals. 0: plain least squares (every pair weighs the same).
     """
 
     max_iterations: int = 40
@@ -100,6 +106,7 @@ class IcpConfig:
     max_rotation_deg: float = 30.0
     max_translation: float = 3.0
     point_weight: float = 0.0
+    robust_k: float = 2.385
 
     def __post_init__(self) -> None:
         problems = []
@@ -115,6 +122,8 @@ class IcpConfig:
             problems.append(f"trim_fraction={self.trim_fraction} (in [0, 0.9])")
         if self.min_points < 3:
             problems.append(f"min_points={self.min_points} (>= 3)")
+        if not (self.robust_k == 0.0 or self.robust_k > 0.0):  # NaN fails both
+            problems.append(f"robust_k={self.robust_k} (0 or > 0)")
         if problems:
             raise ParameterError("IcpConfig: " + "; ".join(problems))
 
@@ -171,7 +180,8 @@ def _select(d: np.ndarray, config: IcpConfig) -> np.ndarray:
     return keep
 
 
-def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray, point_weight: float) -> tuple[np.ndarray, np.ndarray]:
+def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray, point_weight: float,
+                robust_k: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Small rotation (rotvec) and translation moving x onto the planes (y, n).
 
     Linearised ``((I + [w x]) x + t - y) . n = 0`` in the least-squares
@@ -180,12 +190,29 @@ def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray, point_weight: float
     face does not let the solution slide. Solved by the 6x6 normal equations;
     ``lstsq``'s minimum-norm solution leaves unobservable directions unchanged
     instead of blowing up.
+
+    With ``robust_k > 0`` each plane row is weighted by its Cauchy weight
+    (:class:`IcpConfig`), one re-weighting per ICP iteration (IRLS). By hand
+    because the step is a 6 x 6 linear solve per iteration: scipy's
+    ``least_squares(loss="cauchy")`` solves the same problem, at ~1 ms of call
+    overhead per iteration.
     """
     A = np.hstack((np.cross(x, n), n))
     e = x - y
     b = -np.einsum("ij,ij->i", e, n)
-    H = A.T @ A
-    g = A.T @ b
+    if robust_k > 0.0:
+        scale = 1.4826 * float(np.median(np.abs(b)))
+        if scale > 0.0:
+            u = b / (robust_k * scale)
+            Aw = A * (1.0 / (1.0 + u * u))[:, None]
+            # numpy's own loops, not BLAS: a BLAS product of these operands rounds differently when the
+            # FMU is stepped from libcosim's worker thread, and ICP's stopping test amplifies the last bit
+            H, g = np.einsum("ij,ik->jk", Aw, A), np.einsum("ij,i->j", Aw, b)
+        else:  # every pair already on its plane: nothing to weigh
+            H, g = A.T @ A, A.T @ b
+    else:
+        H = A.T @ A
+        g = A.T @ b
     if point_weight > 0:
         # point term: J = [-[x]x, I], r = e; sum J^T J and -J^T r in closed form
         sx = x.sum(axis=0)
@@ -265,9 +292,9 @@ def _horn_pose(y: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _plane_pose(D_TC: np.ndarray, r: np.ndarray, x: np.ndarray, y: np.ndarray, n: np.ndarray,
-                point_weight: float) -> tuple[np.ndarray, np.ndarray]:
+                point_weight: float, robust_k: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Pose after one linearised point-to-plane step from (D_TC, r)."""
-    w, t = _plane_step(x, y, n, point_weight)
+    w, t = _plane_step(x, y, n, point_weight, robust_k)
     D_TC = Rotation.from_rotvec(w).as_matrix() @ D_TC
     return D_TC, r - D_TC.T @ t  # x' = R x + t  <=>  D_TC' = R D_TC, r' = r - D_CT' t
 
@@ -296,7 +323,7 @@ def _iterate(pb: _Problem) -> _LoopEnd:
             continue
         if plane:
             best = (e, pb.P[keep], y)
-            D_TC, r = _plane_pose(D_TC, r, x[keep], y, pb.normals_T[idx[keep]], cfg.point_weight)
+            D_TC, r = _plane_pose(D_TC, r, x[keep], y, pb.normals_T[idx[keep]], cfg.point_weight, cfg.robust_k)
         else:
             D_TC, r = _horn_pose(y, pb.P[keep])
         prev_e = e

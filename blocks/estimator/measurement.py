@@ -22,10 +22,17 @@ from rpo.blocks.estimator.fit_covariance import fit_attitude_covariance
 from rpo.blocks.estimator.front_surface import FrontSurface, FrontSurfaceModel
 from rpo.blocks.estimator.icp import IcpConfig, IcpResult
 from rpo.blocks.estimator.registration import register
-from rpo.blocks.estimator.reliability import ReliabilityConfig, classify_icp
+from rpo.blocks.estimator.reliability import ReliabilityConfig, classify_fit, classify_icp
 from rpo.blocks.estimator.stereo import StereoConfig, StereoResult, stereo_points
 from rpo.blocks.estimator.stereo_roi import disparities_for, nearest_depth
 from rpo.blocks.imagecodec import decode_image
+
+
+#: [m] predicted nearest depth beyond which the far SAD window applies: there the bus's faces are only
+#: a few 17 px windows wide, and a window straddling a crease mixes two depths (docs/blocks/vision.md,
+#: "Window size"); nearer, the paper's 17 px stays (at 6-8 m a face that fills the view slid 0.18 m
+#: sideways in one acquisition of 8 with 13 px, 0.03 m with 17 px)
+FAR_RANGE_M = 20.0
 
 
 @dataclass(frozen=True)
@@ -102,16 +109,19 @@ class MeasurementPipeline:
         ``stereo.num_disparities``.
     acquisition : AcquisitionConfig
         Parameters of the global acquisition (:meth:`acquire`).
+    far_window : int
+        With ``auto_disparities``: the SAD window when the predicted nearest
+        depth is beyond ``FAR_RANGE_M`` (0: ``stereo.window`` everywhere).
     """
 
     def __init__(self, model: Any, rig: Any, stereo: StereoConfig, icp_config: IcpConfig,
                  reliability: ReliabilityConfig, n_model_samples: int = 30000, n_model_points: int = 1000,
                  use_roi: bool = True, seed: int = 0, auto_disparities: bool = False,
-                 acquisition: AcquisitionConfig = AcquisitionConfig()) -> None:
+                 acquisition: AcquisitionConfig = AcquisitionConfig(), far_window: int = 0) -> None:
         self.rig, self.stereo, self.icp_config, self.reliability = rig, stereo, icp_config, reliability
         self.front = FrontSurfaceModel(model, n_model_samples, seed=seed)
         self.n_model_points, self.use_roi, self.seed = int(n_model_points), bool(use_roi), int(seed)
-        self.auto_disparities = bool(auto_disparities)
+        self.auto_disparities, self.far_window = bool(auto_disparities), int(far_window)
         self.acquisition = Acquisition(model, rig, icp_config, self.front, acquisition, seed)
 
     def decode(self, img_left: Any, img_right: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -184,6 +194,8 @@ class MeasurementPipeline:
                                    float(np.linalg.norm(res.r_CT_C)))
             R_att = fit_attitude_covariance(st.points_C, res.q_TC, res.r_CT_C, front.points_T, front.normals_T,
                                             self.icp_config) if verdict.reliable else None
+            if verdict.reliable:
+                verdict = classify_fit(R_att, self.reliability, float(np.linalg.norm(res.r_CT_C)))
         return ImageMeasurement(t_capture, verdict.reliable, verdict.reason, res.r_CT_C.copy(), res.q_TC.copy(),
                                 iterations=res.iterations, residual=float(res.residual), timings_ms=ms, R_att=R_att,
                                 **counts)
@@ -242,11 +254,13 @@ class MeasurementPipeline:
             # the target's pixel count falls as 1/z^2: keep as many points beyond 20 m as at 20 m
             thin = min(1.0, config.thin_fraction * max(1.0, (z_near / 20.0) ** 2))
             config = replace(config, num_disparities=disparities_for(z_near, self.rig), thin_fraction=thin)
+            if self.far_window and z_near > FAR_RANGE_M:
+                config = replace(config, window=self.far_window)
         roi = surface.roi if self.use_roi and surface is not None else None
         return stereo_points(left, right, self.rig, config, roi=roi)
 
     def acquire(self, t_capture: float, img_left: Any, img_right: Any, q_TC_prior: np.ndarray,
-                r_CT_C_prior: np.ndarray, kind: str = "acquire") -> ImageMeasurement:
+                r_CT_C_prior: np.ndarray, kind: str = "acquire", within_deg: float | None = None) -> ImageMeasurement:
         """Measure a pair with no trusted prior: global acquisition, then :meth:`measure`.
 
         Parameters
@@ -262,6 +276,9 @@ class MeasurementPipeline:
             disparity search (the position comes from the stereo points).
         kind : str
             Recorded in the measurement (``"acquire"`` or ``"rate"``).
+        within_deg : float, optional
+            Only poses within this angle of the prior [deg] (the target's
+            reach since the last fix, :meth:`Acquisition.acquire`).
 
         Returns
         -------
@@ -277,7 +294,7 @@ class MeasurementPipeline:
                 # the prior range may be metres off: search from 3 m nearer than its nearest point
                 z_near = max(float(np.linalg.norm(r0)) - self.front.radius - 3.0, 1.0)
                 st = self.match(left, right, None, z_near if self.auto_disparities else None)
-                found = self.acquisition.acquire(st.points_C, q0, r0)
+                found = self.acquisition.acquire(st.points_C, q0, r0, within_deg)
         except PortError as exc:
             return ImageMeasurement(t_capture, False, f"bad image: {exc}", r0.copy(), q0.copy(), timings_ms=ms,
                                     kind=kind)

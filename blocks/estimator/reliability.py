@@ -8,6 +8,9 @@ check below passes, in this order (the first failure names the reason):
 2. ICP reported success (``icp: <its reason>``);
 3. ICP used at least ``min_points`` measured points;
 4. ICP's RMS residual is at most ``max_residual``;
+4b. the fit determines every rotation: the largest attitude standard deviation
+   of its covariance (:mod:`rpo.blocks.estimator.fit_covariance`) is at most
+   ``max_fit_sigma_deg`` (``fit unobservable``);
 5. once the filters run: the position and the attitude innovations each pass
    a chi-square gate on their NIS at ``gate_probability`` (3 dof each).
 
@@ -59,6 +62,14 @@ class ReliabilityConfig:
     confidence_probability : float
         Probability, in (0, 1), with which a labelled estimate is within
         ``confidence_deg`` (issue 11: at most 0.5 % false reliable).
+    max_fit_sigma_deg : float
+        Largest attitude standard deviation of a fit's own covariance up to
+        ``reference_range`` [deg]; beyond it the limit grows as range^2, the
+        stereo depth noise. A fit over one face, or one that converged on
+        few faces, leaves a rotation unobservable: its covariance says so, and
+        the rest of its attitude is not to be trusted either. Measured on 12
+        envelope runs (181 fits): every fit with a largest standard deviation
+        above 12 deg at 6-10 m was 8-148 deg off; correct fits at 36 m reach 11.5 deg.
     """
 
     min_points: int = 100
@@ -67,12 +78,19 @@ class ReliabilityConfig:
     reference_range: float = 20.0
     confidence_deg: float = 5.0
     confidence_probability: float = 0.995
+    max_fit_sigma_deg: float = 8.0
 
     def residual_limit(self, range_m: float | None = None) -> float:
         """Largest accepted ICP RMS residual at a range [m] (``max_residual`` up to ``reference_range``)."""
         if range_m is None or not range_m > self.reference_range:
             return self.max_residual
         return self.max_residual * range_m / self.reference_range
+
+    def fit_sigma_limit(self, range_m: float | None = None) -> float:
+        """Largest accepted attitude std of a fit at a range [deg] (``max_fit_sigma_deg`` up to ``reference_range``)."""
+        if range_m is None or not range_m > self.reference_range:
+            return self.max_fit_sigma_deg
+        return self.max_fit_sigma_deg * (range_m / self.reference_range) ** 2
 
     def __post_init__(self) -> None:
         if not 0.0 < self.gate_probability < 1.0:
@@ -81,6 +99,8 @@ class ReliabilityConfig:
             raise ValueError(f"confidence_probability must be in (0, 1), got {self.confidence_probability}")
         if not self.confidence_deg > 0.0:
             raise ValueError(f"confidence_deg must be > 0 deg, got {self.confidence_deg}")
+        if not self.max_fit_sigma_deg > 0.0:
+            raise ValueError(f"max_fit_sigma_deg must be > 0 deg, got {self.max_fit_sigma_deg}")
 
 
 def gate_threshold(probability: float, dof: int = 3) -> float:
@@ -130,6 +150,28 @@ def classify_icp(ok: bool, reason: str, n_used: int, residual: float,
     limit = config.residual_limit(range_m)
     if not residual <= limit:  # also catches NaN
         return Classification(False, f"icp residual {residual:.3g} m > {limit:.3g} m")
+    return Classification(True, "ok")
+
+
+def classify_fit(R_att: np.ndarray | None, config: ReliabilityConfig, range_m: float | None = None) -> Classification:
+    """Check 4b: every rotation determined by the fit (its covariance's largest std within the limit).
+
+    Parameters
+    ----------
+    R_att : (3, 3) ndarray or None
+        The fit's attitude covariance [rad^2]; None (not computed) passes.
+    config : ReliabilityConfig
+        ``max_fit_sigma_deg`` and its growth with range.
+    range_m : float, optional
+        Measured range [m].
+    """
+    if R_att is None:
+        return Classification(True, "ok")
+    sd = float(np.degrees(np.sqrt(max(float(np.max(np.linalg.eigvalsh(R_att))), 0.0)))) \
+        if np.all(np.isfinite(R_att)) else np.inf
+    limit = config.fit_sigma_limit(range_m)
+    if not sd <= limit:
+        return Classification(False, f"fit unobservable: attitude std up to {sd:.3g} deg > {limit:.3g} deg")
     return Classification(True, "ok")
 
 

@@ -86,6 +86,9 @@ SPEC = BlockSpec(
         # classification, gating, validity
         Param("min_points", "1", 1, 100, "fewest points ICP must use for a reliable image", kind="integer", lower=3),
         Param("max_icp_residual", "m", 1, 0.2, "largest ICP RMS residual of a reliable image", positive=True),
+        Param("max_fit_sigma_att", "rad", 1, 0.14, "largest attitude std of a reliable fit's own covariance up to "
+              "20 m, growing as range^2 beyond (a fit that leaves a rotation unobservable is refused)",
+              positive=True),
         Param("gate_probability", "1", 1, 0.999, "chi-square NIS gate probability (3 dof, each filter)",
               lower=0.5, upper=0.999999),
         Param("max_rejections", "1", 1, 3, "consecutive gate rejections of good ICP fits that re-initialise",
@@ -100,11 +103,18 @@ SPEC = BlockSpec(
               "to score this many times worse, else the view is ambiguous", lower=1.0),
         Param("track_loss_unreliable", "1", 1, 4, "consecutive unreliable images that lose the track",
               kind="integer", lower=1),
+        Param("max_tumble_rate", "rad/s", 1, 0.3, "largest target rate |omega_IT_T| expected (0.3: 10 deg/s about "
+              "each axis): bounds how far the target can have turned since an acquisition when the next "
+              "image checks the rate", positive=True),
         Param("track_blackout_s", "s", 1, 20.0, "a gap between images longer than this loses the track",
               positive=True),
         Param("latency_s", "s", 1, 0.0, "an image's estimate is fused latency_s after t_capture", lower=0.0),
         # stereo, front surface, ICP
-        Param("stereo_window", "px", 1, 17, "SAD window side (eq. 1)", kind="integer", lower=5, upper=51),
+        Param("stereo_window", "px", 1, 17, "SAD window side (eq. 1; the paper's 17)", kind="integer", lower=5,
+              upper=51),
+        Param("stereo_window_far", "px", 1, 13, "SAD window when the predicted nearest depth is beyond 20 m (with "
+              "stereo_num_disparities 0; docs/blocks/vision.md); 0: stereo_window at every range", kind="integer",
+              lower=0, upper=51),
         Param("stereo_num_disparities", "px", 1, 0, "disparity search range, multiple of 16; 0: sized per image "
               "from the predicted range (5-50 m)", kind="integer", lower=0),
         Param("stereo_thin_fraction", "1", 1, 1.0 / 30.0, "fraction of stereo points kept (paper 1/30)",
@@ -120,6 +130,8 @@ SPEC = BlockSpec(
         Param("icp_max_rotation_deg", "deg", 1, 30.0, "ICP divergence guard: rotation from the prediction",
               positive=True),
         Param("icp_max_translation", "m", 1, 3.0, "ICP divergence guard: shift from the prediction", positive=True),
+        Param("icp_robust_k", "1", 1, 2.385, "Cauchy weights on the point-to-plane residuals, in robust scales (the "
+              "stereo depth errors' heavy tail); 0: plain least squares, the paper", lower=0.0),
         Param("seed", "1", 1, 0, "seed of the point thinning and sampling", kind="integer"),
     ),
 )

@@ -179,3 +179,24 @@ def test_block_acquires_from_a_prior_wrong_by_120_deg():
     # the paper's tracking from the same prior cannot find it: the ICP guard refuses, nothing is valid
     y = VisionEstimatorBlock({**prior, "acquisition": False}).initialize(0.0, u)
     assert y["track_state"] == 1 and not y["est_valid"]
+
+
+def test_reach_lets_a_symmetric_box_be_acquired_near_the_last_fix():
+    # the box's twins (turned 90 or 180 deg about x_T) score as well as the truth: over SO(3) the
+    # view is ambiguous; a target that cannot have turned that far since its last fix has no twin
+    box = trimesh.creation.box(extents=(3.0, 2.0, 2.0))
+    rig = StereoRig()
+    model = FrontSurfaceModel(box, 20000, seed=0)
+    acq = Acquisition(box, rig, IcpConfig(), model, AcquisitionConfig())
+    q = Rotation.from_euler("xyz", [0, 30, 20], degrees=True).as_quat()
+    r = np.array([0.0, -15.0, 0.0])
+    fs = model.visible(q, r, rig, 1500, seed=3)
+    points_C = r + fs.points_T @ dcm(q) + np.random.default_rng(0).normal(0.0, 0.01, (fs.n_points, 3))
+    prior = (Rotation.from_euler("z", 25, degrees=True) * Rotation.from_quat(q)).as_quat()  # the prediction
+    assert not acq.acquire(points_C, prior, r + [1.0, 1.0, 0.0]).ok  # the whole of SO(3): ambiguous
+    res = acq.acquire(points_C, prior, r + [1.0, 1.0, 0.0], within_deg=45.0)
+    assert res.ok and np.degrees(angle_between(res.q_TC, q)) <= 1.0, res.reason
+    # a reach that leaves the truth out gives nothing outside it, never the truth's twin
+    far = (Rotation.from_euler("z", 120, degrees=True) * Rotation.from_quat(q)).as_quat()
+    res = acq.acquire(points_C, far, r + [1.0, 1.0, 0.0], within_deg=30.0)
+    assert not res.ok or np.degrees(angle_between(res.q_TC, far)) <= 30.0

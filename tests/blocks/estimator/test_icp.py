@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 import trimesh
@@ -15,6 +17,7 @@ from rpo.blocks.estimator.registration import register
 from rpo.blocks.frames import angle_between, dcm
 from rpo.blocks.scene import StereoRig, default_target
 
+icp_module = importlib.import_module("rpo.blocks.estimator.icp")  # the package re-exports icp(), the function
 R_DEFAULT = np.array([0.0, -18.0, 0.0])  # chaser at [0, 18, 0] in {T}, {C} = {T}: target at -18 Y_C
 
 
@@ -196,3 +199,63 @@ def test_second_pass_removes_the_front_surface_local_minimum(rendered_cases):
     _, one = _rendered_errors(rendered_cases, "point_to_plane", 1)
     _, two = _rendered_errors(rendered_cases, "point_to_plane", 2)
     assert two.max() < one.max() and two.max() <= 0.4 and np.median(two) <= np.median(one) + 0.01
+
+
+def _box_with_tail(rng, q_true, r_true, tail):
+    """Box samples at a known pose with depth noise along the line of sight: Gaussian, plus a
+    one-sided tail (0.1-0.2 m too far, inside ICP's gate) on ``tail`` of the points of the box's
+    half at +x_C, as edge fattening biases one side of a view: it tilts a plain fit."""
+    box = trimesh.creation.box(extents=(3.0, 2.5, 2.0))
+    X, face = trimesh.sample.sample_surface(box, 1500, seed=5)
+    N = box.face_normals[face]
+    P = _to_C(X, q_true, r_true)
+    front = np.einsum("ij,ij->i", N @ dcm(q_true), P) < 0.0  # faces turned to the camera: what stereo sees
+    X, N, P = X[front], N[front], P[front]
+    los = P / np.linalg.norm(P, axis=1)[:, None]
+    depth = rng.normal(0.0, 0.02, len(P))
+    bad = (P[:, 0] > r_true[0]) & (rng.random(len(P)) < tail)
+    depth[bad] = rng.uniform(0.1, 0.2, bad.sum())
+    return P + los * depth[:, None], X, N
+
+
+@pytest.mark.parametrize("seed", [11, 13, 14])
+def test_cauchy_weights_resist_the_heavy_tail_of_stereo_depth(seed):
+    rng = np.random.default_rng(seed)
+    q_true = Rotation.from_rotvec([0.3, 0.2, -0.4]).as_quat()
+    r_true = np.array([0.3, -18.0, -0.2])
+    P, X, N = _box_with_tail(rng, q_true, r_true, tail=0.2)
+    q0, r0 = _perturbed(rng, q_true, r_true, 2.0, 0.05)
+    errors = {}
+    for k in (0.0, 2.385):
+        res = icp(P, X, N, q0, r0, IcpConfig(robust_k=k, tolerance=1e-9, max_iterations=100))
+        assert res.ok, res.reason
+        errors[k] = np.degrees(angle_between(res.q_TC, q_true))
+    # plain least squares is tilted by the one-sided tail; the weighted fit far less
+    assert errors[0.0] > 0.1
+    assert errors[2.385] < 0.35 * errors[0.0]
+
+
+def test_cauchy_weights_change_nothing_on_exact_pairs():
+    rng = np.random.default_rng(2)
+    x = rng.normal(size=(200, 3))
+    n = rng.normal(size=(200, 3))
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    w_true, t_true = np.array([1e-3, -2e-3, 5e-4]), np.array([0.01, -0.02, 0.005])
+    # planes through the points moved by the small motion: the linearised step recovers it exactly
+    y = x + np.cross(w_true, x) + t_true
+    plain = icp_module._plane_step(x, y, n, 0.0, 0.0)
+    robust = icp_module._plane_step(x, y, n, 0.0, 2.385)
+    np.testing.assert_allclose(plain[0], w_true, atol=1e-12)
+    np.testing.assert_allclose(robust[0], w_true, atol=1e-12)
+    np.testing.assert_allclose(robust[1], t_true, atol=1e-12)
+    # a gross outlier on one pair: the weighted step moves far less from the truth
+    y_bad = y.copy()
+    y_bad[:10] += 0.5 * n[:10]
+    err = [np.linalg.norm(icp_module._plane_step(x, y_bad, n, 0.0, k)[0] - w_true) for k in (0.0, 2.385)]
+    assert err[1] < 0.2 * err[0]
+
+
+@pytest.mark.parametrize("k", [-1.0, float("nan")])
+def test_robust_k_must_be_zero_or_positive(k):
+    with pytest.raises(ParameterError, match="robust_k"):
+        IcpConfig(robust_k=k)

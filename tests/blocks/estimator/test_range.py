@@ -63,3 +63,16 @@ def test_far_range_converges_in_position():
     # so the filter holds ~6-12 deg, not the 2 deg of 18 m (docs/blocks/estimator.md, "Range"):
     # tracked, not flipped
     assert run["att_deg"][after].max() <= 15.0, run["att_deg"][after].max()
+
+
+@pytest.mark.parametrize("z_near, far, want", [(15.0, 13, 17), (25.0, 13, 13), (25.0, 0, 17)])
+def test_the_far_sad_window_applies_beyond_20_m(monkeypatch, z_near, far, want):
+    import rpo.blocks.estimator.measurement as measurement
+
+    used = []
+    monkeypatch.setattr(measurement, "stereo_points", lambda left, right, rig, config, roi=None: used.append(config))
+    pipe = VisionEstimatorBlock({"stereo_window_far": far}).pipeline
+    img = np.zeros((480, 640), np.uint8)
+    pipe.match(img, img, None, z_near)
+    assert used[0].window == want
+    assert used[0].num_disparities == disparities_for(z_near, pipe.rig)  # the search still follows the range

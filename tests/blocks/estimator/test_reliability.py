@@ -11,7 +11,7 @@ from scipy.stats import chi2
 from rpo.blocks.constants import R_E, mean_motion
 from rpo.blocks.estimator.fusion import Fusion, FusionConfig
 from rpo.blocks.estimator.measurement import ImageMeasurement
-from rpo.blocks.estimator.reliability import (ReliabilityConfig, classify_gate, classify_icp, gate_threshold,
+from rpo.blocks.estimator.reliability import (ReliabilityConfig, classify_fit, classify_gate, classify_icp, gate_threshold,
                                               is_trusted)
 
 REL = ReliabilityConfig(min_points=100, max_residual=0.2, gate_probability=0.999)
@@ -213,3 +213,35 @@ def test_the_fit_covariance_is_floored_at_the_configured_noise():
     big = np.diag([0.03, 0.01, 0.02]) ** 2
     m = ImageMeasurement(0.0, True, "ok", R_CT, Q_TC, 500, 1000, 8, 0.05, R_att=big)
     np.testing.assert_allclose(f.cfg.R_att_for(m), np.diag([0.03, 0.015, 0.02]) ** 2, rtol=1e-12)
+
+
+def _covariance(sd_deg):
+    """A fit covariance [rad^2] with standard deviations ``sd_deg`` along random axes."""
+    V = Rotation.from_rotvec([0.3, -0.7, 0.2]).as_matrix()
+    return (V * np.radians(sd_deg) ** 2) @ V.T
+
+
+def test_a_fit_that_leaves_a_rotation_unobservable_is_refused():
+    rel = ReliabilityConfig(max_fit_sigma_deg=8.0)
+    assert classify_fit(_covariance([0.5, 2.0, 7.9]), rel, 10.0).reliable
+    v = classify_fit(_covariance([0.5, 2.0, 8.1]), rel, 10.0)  # one poorly seen axis is enough
+    assert not v.reliable and v.reason.startswith("fit unobservable") and "8.1" in v.reason
+    # the limit grows as range^2 beyond 20 m, the stereo depth noise: 32 deg at 40 m
+    assert rel.fit_sigma_limit(40.0) == pytest.approx(32.0) and rel.fit_sigma_limit(12.0) == 8.0
+    assert classify_fit(_covariance([3.0, 5.0, 31.0]), rel, 40.0).reliable
+    assert not classify_fit(_covariance([3.0, 5.0, 33.0]), rel, 40.0).reliable
+    # no covariance computed: nothing to judge; a non-finite one is refused
+    assert classify_fit(None, rel, 10.0).reliable
+    assert not classify_fit(np.full((3, 3), np.nan), rel, 10.0).reliable
+    with pytest.raises(ValueError, match="max_fit_sigma_deg"):
+        ReliabilityConfig(max_fit_sigma_deg=0.0)
+
+
+def test_turn_since_fix_bounds_the_targets_reach_from_the_prediction():
+    f = _fusion(omega_IT_T0=np.radians([3.0, 0.0, 4.0]))  # a 5 deg/s rate guess
+    assert f.turn_since_fix(5.0, 0.3) is None  # no fix yet
+    f.fuse(_meas(0.0))
+    f.advance(0.0, 0.5)
+    # the truth may differ from the guess by the largest rate plus the guess itself, for 7 s
+    assert f.turn_since_fix(7.0, 0.3) == pytest.approx((0.3 + np.radians(5.0)) * 7.0, rel=1e-4)
+    assert f.turn_since_fix(-1.0, 0.3) is None  # before the fix
