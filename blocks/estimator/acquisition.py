@@ -52,7 +52,7 @@ from rpo.blocks.errors import ParameterError
 from rpo.blocks.estimator.front_surface import FrontSurfaceModel
 from rpo.blocks.estimator.icp import IcpConfig, icp
 from rpo.blocks.estimator.registration import register
-from rpo.blocks.frames import canonical, dcm
+from rpo.blocks.frames import angle_between, canonical, dcm
 
 __all__ = ["Acquisition", "AcquisitionConfig", "AcquisitionResult", "hypotheses"]
 
@@ -246,9 +246,8 @@ def _within(q_ref: np.ndarray, deg: float | None):
     """Filter of ranked (score, q, r) lists: the entries within ``deg`` of ``q_ref`` (all if None)."""
     if deg is None or deg >= 180.0:
         return lambda ranked: ranked
-    ref = Rotation.from_quat(q_ref)
-    return lambda ranked: [h for h in ranked
-                           if np.degrees((ref.inv() * Rotation.from_quat(h[1])).magnitude()) <= deg]
+    limit = np.radians(deg)
+    return lambda ranked: [h for h in ranked if angle_between(q_ref, h[1]) <= limit]
 
 
 class Acquisition:

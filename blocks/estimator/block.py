@@ -27,7 +27,6 @@ the start and after a track loss, :mod:`rpo.blocks.estimator.track`).
 from __future__ import annotations
 
 import math
-
 from typing import Any, Mapping
 
 import numpy as np

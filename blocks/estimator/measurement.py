@@ -190,12 +190,12 @@ class MeasurementPipeline:
         with _stopwatch(ms, "icp"):
             res, front = register(st.points_C, self.front, self.rig, q0, r0, self.icp_config,
                                   self.n_model_points, passes=2, first_front=surf)
-            verdict = classify_icp(res.ok, res.reason, res.n_used, res.residual, self.reliability,
-                                   float(np.linalg.norm(res.r_CT_C)))
+            range_m = float(np.linalg.norm(res.r_CT_C))
+            verdict = classify_icp(res.ok, res.reason, res.n_used, res.residual, self.reliability, range_m)
             R_att = fit_attitude_covariance(st.points_C, res.q_TC, res.r_CT_C, front.points_T, front.normals_T,
                                             self.icp_config) if verdict.reliable else None
             if verdict.reliable:
-                verdict = classify_fit(R_att, self.reliability, float(np.linalg.norm(res.r_CT_C)))
+                verdict = classify_fit(R_att, self.reliability, range_m)
         return ImageMeasurement(t_capture, verdict.reliable, verdict.reason, res.r_CT_C.copy(), res.q_TC.copy(),
                                 iterations=res.iterations, residual=float(res.residual), timings_ms=ms, R_att=R_att,
                                 **counts)

@@ -82,15 +82,17 @@ class ReliabilityConfig:
 
     def residual_limit(self, range_m: float | None = None) -> float:
         """Largest accepted ICP RMS residual at a range [m] (``max_residual`` up to ``reference_range``)."""
-        if range_m is None or not range_m > self.reference_range:
-            return self.max_residual
-        return self.max_residual * range_m / self.reference_range
+        return self._grown(self.max_residual, range_m, 1)
 
     def fit_sigma_limit(self, range_m: float | None = None) -> float:
         """Largest accepted attitude std of a fit at a range [deg] (``max_fit_sigma_deg`` up to ``reference_range``)."""
+        return self._grown(self.max_fit_sigma_deg, range_m, 2)
+
+    def _grown(self, limit: float, range_m: float | None, power: int) -> float:
+        """``limit`` up to ``reference_range``, times (range / reference_range)^power beyond it."""
         if range_m is None or not range_m > self.reference_range:
-            return self.max_fit_sigma_deg
-        return self.max_fit_sigma_deg * (range_m / self.reference_range) ** 2
+            return limit
+        return limit * (range_m / self.reference_range) ** power
 
     def __post_init__(self) -> None:
         if not 0.0 < self.gate_probability < 1.0:

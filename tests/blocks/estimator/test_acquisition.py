@@ -75,30 +75,30 @@ def test_acquisition_cost_is_reported(acquired):
     assert all(m.timings_ms["acquisition"] > 0 for _, m in acquired)
 
 
-def test_symmetric_box_is_ambiguous_never_confident():
-    box = trimesh.creation.box(extents=(3.0, 2.0, 2.0))  # a 180 deg turn about x_T gives the same view
-    rig = StereoRig()
-    model = FrontSurfaceModel(box, 20000, seed=0)
-    acq = Acquisition(box, rig, IcpConfig(), model, AcquisitionConfig())
-    q = Rotation.from_euler("xyz", [0, 30, 20], degrees=True).as_quat()
-    r = np.array([0.0, -15.0, 0.0])
-    fs = model.visible(q, r, rig, 1500, seed=3)
-    points_C = r + fs.points_T @ dcm(q)  # p_C = r + D_CT X_T
-    points_C += np.random.default_rng(0).normal(0.0, 0.01, points_C.shape)
-    res = acq.acquire(points_C, PRIOR_Q, r + [1.0, 1.0, 0.0])
-    assert not res.ok and res.reason.startswith("ambiguous"), res.reason
-    assert res.ratio < 1.5
-
-
-def test_symmetry_twins_make_a_lone_box_pose_ambiguous():
-    # one refined pose only (n_refine=1): nothing competes with it unless its box twins are tried
+@pytest.fixture(scope="module")
+def box_scene():
+    """A 3 x 2 x 2 m box (a 90 or 180 deg turn about x_T gives the same view) seen at 15 m: noisy points."""
     box = trimesh.creation.box(extents=(3.0, 2.0, 2.0))
     rig = StereoRig()
     model = FrontSurfaceModel(box, 20000, seed=0)
     q = Rotation.from_euler("xyz", [0, 30, 20], degrees=True).as_quat()
     r = np.array([0.0, -15.0, 0.0])
     fs = model.visible(q, r, rig, 1500, seed=3)
-    points_C = r + fs.points_T @ dcm(q) + np.random.default_rng(0).normal(0.0, 0.01, (fs.n_points, 3))
+    noise = np.random.default_rng(0).normal(0.0, 0.01, (fs.n_points, 3))
+    return box, rig, model, q, r, r + fs.points_T @ dcm(q) + noise  # p_C = r + D_CT X_T
+
+
+def test_symmetric_box_is_ambiguous_never_confident(box_scene):
+    box, rig, model, q, r, points_C = box_scene
+    acq = Acquisition(box, rig, IcpConfig(), model, AcquisitionConfig())
+    res = acq.acquire(points_C, PRIOR_Q, r + [1.0, 1.0, 0.0])
+    assert not res.ok and res.reason.startswith("ambiguous"), res.reason
+    assert res.ratio < 1.5
+
+
+def test_symmetry_twins_make_a_lone_box_pose_ambiguous(box_scene):
+    # one refined pose only (n_refine=1): nothing competes with it unless its box twins are tried
+    box, rig, model, q, r, points_C = box_scene
     lone = Acquisition(box, rig, IcpConfig(), model, AcquisitionConfig(n_refine=1, n_twins=0))
     assert lone.acquire(points_C, PRIOR_Q, r + [1.0, 1.0, 0.0]).ok  # confident, though the box is symmetric
     res = Acquisition(box, rig, IcpConfig(), model, AcquisitionConfig(n_refine=1)).acquire(
@@ -181,17 +181,11 @@ def test_block_acquires_from_a_prior_wrong_by_120_deg():
     assert y["track_state"] == 1 and not y["est_valid"]
 
 
-def test_reach_lets_a_symmetric_box_be_acquired_near_the_last_fix():
+def test_reach_lets_a_symmetric_box_be_acquired_near_the_last_fix(box_scene):
     # the box's twins (turned 90 or 180 deg about x_T) score as well as the truth: over SO(3) the
     # view is ambiguous; a target that cannot have turned that far since its last fix has no twin
-    box = trimesh.creation.box(extents=(3.0, 2.0, 2.0))
-    rig = StereoRig()
-    model = FrontSurfaceModel(box, 20000, seed=0)
+    box, rig, model, q, r, points_C = box_scene
     acq = Acquisition(box, rig, IcpConfig(), model, AcquisitionConfig())
-    q = Rotation.from_euler("xyz", [0, 30, 20], degrees=True).as_quat()
-    r = np.array([0.0, -15.0, 0.0])
-    fs = model.visible(q, r, rig, 1500, seed=3)
-    points_C = r + fs.points_T @ dcm(q) + np.random.default_rng(0).normal(0.0, 0.01, (fs.n_points, 3))
     prior = (Rotation.from_euler("z", 25, degrees=True) * Rotation.from_quat(q)).as_quat()  # the prediction
     assert not acq.acquire(points_C, prior, r + [1.0, 1.0, 0.0]).ok  # the whole of SO(3): ambiguous
     res = acq.acquire(points_C, prior, r + [1.0, 1.0, 0.0], within_deg=45.0)
