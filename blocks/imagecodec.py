@@ -24,6 +24,11 @@ import numpy as np
 
 from rpo.blocks.errors import PortError
 
+try:  # the same bytes as the standard library's base64, 40-50x faster (SIMD): 1.6 -> 0.04 ms per image decoded
+    import pybase64 as _b64
+except ImportError:  # an FMU run by an interpreter without it (another tool's environment) falls back
+    _b64 = base64
+
 _PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 PNG_LEVEL = 1
 CODECS = ("raw", "png")
@@ -54,13 +59,13 @@ def encode_image(arr: np.ndarray, codec: str = "raw") -> str:
     if codec == "raw":
         tag = "u8" if a.dtype == np.uint8 else "u16"
         pixels = np.ascontiguousarray(a, dtype=_RAW_DTYPES[tag]).tobytes()
-        return f"rpoimg1:{tag}:{a.shape[0]}x{a.shape[1]}:" + base64.b64encode(pixels).decode("ascii")
+        return f"rpoimg1:{tag}:{a.shape[0]}x{a.shape[1]}:" + _b64.b64encode(pixels).decode("ascii")
     if codec != "png":
         raise PortError(f"encode_image: codec must be one of {CODECS}, got {codec!r}")
     ok, buf = cv2.imencode(".png", np.ascontiguousarray(a), [cv2.IMWRITE_PNG_COMPRESSION, PNG_LEVEL])
     if not ok:  # pragma: no cover - OpenCV fails only on unsupported input, checked above
         raise PortError(f"encode_image: OpenCV could not encode a {a.dtype} {a.shape} image")
-    return base64.b64encode(buf.tobytes()).decode("ascii")
+    return _b64.b64encode(buf.tobytes()).decode("ascii")
 
 
 def decode_image(text: str | bytes, name: str = "image") -> np.ndarray:
@@ -92,7 +97,7 @@ def decode_image(text: str | bytes, name: str = "image") -> np.ndarray:
     if text.startswith(_RAW_TAG):
         return _decode_raw(text, name)
     try:
-        raw = base64.b64decode(text, validate=True)
+        raw = _b64.b64decode(text, validate=True)
     except (binascii.Error, ValueError) as exc:
         raise PortError(f"{name}: not base64 text ({len(text)} bytes, starting {text[:16]!r}): {exc}") from None
     if not raw.startswith(_PNG_MAGIC):
@@ -117,7 +122,7 @@ def _decode_raw(text: bytes, name: str) -> np.ndarray:
             or not (0 < int(w) <= _RAW_MAX_SIDE):
         raise PortError(f"{name}: bad raw image header {text[:40]!r} (expected rpoimg1:u8|u16:<H>x<W>:)")
     try:
-        raw = base64.b64decode(payload, validate=True)
+        raw = _b64.b64decode(payload, validate=True)
     except (binascii.Error, ValueError) as exc:
         raise PortError(f"{name}: raw image payload is not base64 ({len(payload)} bytes): {exc}") from None
     shape = (int(h), int(w))

@@ -73,3 +73,23 @@ def test_unknown_codec_is_refused():
     with pytest.raises(PortError, match="codec"):
         encode_image(np.zeros((2, 2), np.uint8), "jpeg")
 
+
+
+@pytest.mark.parametrize("codec", ["raw", "png"])
+def test_standard_library_fallback_writes_and_reads_the_same_text(codec, monkeypatch):
+    """An FMU in an interpreter without pybase64 falls back to ``base64``: the strings must not change."""
+    import rpo.blocks.imagecodec as codec_module
+
+    img = np.random.default_rng(3).integers(0, 255, size=(30, 41), endpoint=True).astype(np.uint8)
+    fast = encode_image(img, codec)
+    monkeypatch.setattr(codec_module, "_b64", base64)
+    assert encode_image(img, codec) == fast
+    np.testing.assert_array_equal(decode_image(fast), img)
+    with pytest.raises(PortError, match="base64"):
+        decode_image(fast[:-3] + "!!!")
+
+
+def test_raw_payload_with_a_bad_character_is_refused():
+    text = encode_image(np.full((8, 8), 200, np.uint8))
+    with pytest.raises(PortError, match="img_right.*not base64"):
+        decode_image(text[:-4] + "*" + text[-3:], name="img_right")
