@@ -45,12 +45,12 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from rpo.blocks.errors import ParameterError
 from rpo.blocks.estimator.front_surface import FrontSurfaceModel
 from rpo.blocks.estimator.icp import IcpConfig, icp
+from rpo.blocks.estimator.nearest import NearestPoints
 from rpo.blocks.estimator.registration import register
 from rpo.blocks.frames import angle_between, canonical, dcm
 
@@ -170,7 +170,7 @@ def _score(front: Any, P: np.ndarray, q_TC: np.ndarray, r_CT_C: np.ndarray, cap:
     the model points, so the correct pose scores near the stereo noise.
     """
     x = (P - r_CT_C) @ dcm(q_TC).T  # measured points in {T}
-    d, idx = cKDTree(front.points_T).query(x, distance_upper_bound=cap)
+    d, idx = NearestPoints(front.points_T).query(x, cap)
     e = np.full(len(x), cap)
     hit = np.isfinite(d)
     e[hit] = np.abs(np.einsum("ij,ij->i", x[hit] - front.points_T[idx[hit]], front.normals_T[idx[hit]]))
@@ -200,7 +200,7 @@ def _slide(P: np.ndarray, fs: Any, q: np.ndarray, r: np.ndarray, steps: int) -> 
     if steps <= 0:
         return r
     D_TC = dcm(q)
-    tree = cKDTree(fs.points_T)
+    tree = NearestPoints(fs.points_T)
     for _ in range(steps):
         x = (P - r) @ D_TC.T  # measured points in {T}
         _, idx = tree.query(x)

@@ -25,9 +25,9 @@ factor of 3.4-5.0 in standard deviation (median NEES 28-59 for chi2_3's
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from rpo.blocks.estimator.icp import IcpConfig
+from rpo.blocks.estimator.nearest import NearestPoints
 from rpo.blocks.frames import dcm
 
 __all__ = ["INFLATION", "fit_attitude_covariance"]
@@ -67,7 +67,7 @@ def fit_attitude_covariance(points_C: np.ndarray, q_TC: np.ndarray, r_CT_C: np.n
     P = np.asarray(points_C, float).reshape(-1, 3)
     P = P[np.isfinite(P).all(axis=1)]
     x = (P - np.asarray(r_CT_C, float)) @ dcm(q_TC).T  # X_T = D_TC (p_C - r_CT_C)
-    d, j = cKDTree(model_points_T).query(x)
+    d, j = NearestPoints(model_points_T).query(x)
     finite = np.isfinite(d)
     if np.count_nonzero(finite) < 6:
         return None

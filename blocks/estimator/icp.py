@@ -5,8 +5,8 @@ The measured set P (stereo points in {C}) is matched to the model set X
 into {C} by ``p_C = r_CT_C + D_CT X_T`` with ``D_CT = dcm(q_TC).T``.
 
 Each iteration (Fig. 6, boxes 3-7): transform P into {T} with the current
-pose, find the closest model point of each (scipy ``cKDTree``, built once per
-call on the model points), drop bad pairs (adaptive distance gate + trimming),
+pose, find the closest model point of each (:mod:`~rpo.blocks.estimator.nearest`,
+built once per call on the model points), drop bad pairs (adaptive distance gate + trimming),
 solve for the pose, and stop when the change of the mean pair distance is at
 most T_E or after T_m iterations.
 
@@ -27,11 +27,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from rpo.blocks.errors import ParameterError
 from rpo.blocks.estimator.horn import horn_absolute_orientation
+from rpo.blocks.estimator.nearest import NearestPoints
 from rpo.blocks.frames import canonical, dcm, quat
 
 __all__ = ["IcpConfig", "IcpResult", "icp"]
@@ -50,6 +50,7 @@ VARIANTS = ("point_to_point", "point_to_plane")
 # (1400 points on 1000, load 4-7): 0.47 ms wall at best on one thread, 0.57 ms on two, CPU
 # 0.85 -> 1.17 ms (medians): scipy starts its threads on every call, and on a query this small
 # that costs more than the split saves (docs/performance.md, the estimator between images).
+# With pykdtree installed (nearest.py, the default since round 6) the count does not apply.
 QUERY_WORKERS = 1
 
 
@@ -235,7 +236,7 @@ class _Problem:
     P: np.ndarray  # (n, 3) measured points in {C} [m], finite rows only
     X: np.ndarray  # (m, 3) model points in {T} [m]
     normals_T: np.ndarray | None  # (m, 3) model normals in {T}, point-to-plane only
-    tree: cKDTree  # on X, built once per call
+    tree: NearestPoints  # on X, built once per call
     q0: np.ndarray  # initial quaternion {C} -> {T}
     r0: np.ndarray  # initial chaser -> target position in {C} [m]
     config: IcpConfig
@@ -282,7 +283,7 @@ def _prepare(points_C: np.ndarray, model_points_T: np.ndarray, model_normals_T: 
         if model_normals_T is None or np.shape(model_normals_T) != X.shape:
             return None, "point_to_plane needs model normals of the model points' shape"
         normals = np.asarray(model_normals_T, dtype=float)
-    return _Problem(P, X, normals, cKDTree(X), q0, r0, config), ""
+    return _Problem(P, X, normals, NearestPoints(X), q0, r0, config), ""
 
 
 def _horn_pose(y: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -307,7 +308,7 @@ def _iterate(pb: _Problem) -> _LoopEnd:
     prev_e, m = np.inf, 0
     for m in range(1, cfg.max_iterations + 1):
         x = (pb.P - r) @ D_TC.T  # measured points in {T}: x = D_TC (p - r)
-        d, idx = pb.tree.query(x, distance_upper_bound=cfg.max_distance, workers=QUERY_WORKERS)
+        d, idx = pb.tree.query(x, cfg.max_distance, workers=QUERY_WORKERS)
         keep = _select(d, cfg)
         if keep.size < cfg.min_points:
             return _LoopEnd(D_TC, r, m, False, f"too few pairs within the gate: {keep.size} < {cfg.min_points}",
@@ -338,8 +339,7 @@ def _finish(pb: _Problem, end: _LoopEnd) -> IcpResult:
         return _fail(q0, r0, "diverged: non-finite pose", m)
     d = end.d
     if d is None:
-        d, _ = pb.tree.query((pb.P - r) @ end.D_TC.T, distance_upper_bound=cfg.max_distance,
-                             workers=QUERY_WORKERS)
+        d, _ = pb.tree.query((pb.P - r) @ end.D_TC.T, cfg.max_distance, workers=QUERY_WORKERS)
     keep = _select(d, cfg)
     rot = np.degrees(float((Rotation.from_quat(q0).inv() * Rotation.from_quat(q)).magnitude()))
     shift = float(np.linalg.norm(r - r0))

@@ -36,11 +36,11 @@ def _names(reqs: list[str]) -> set[str]:
 @pytest.mark.parametrize("script, expected", [
     ("rpo_dynamics_fmu.py", {"numpy", "scipy", "pythonfmu", "numba"}),  # the compiled RK4 step (issue 13)
     ("rpo_controller_fmu.py", {"numpy", "pythonfmu", "numba"}),  # the compiled law, no scipy (issue 13)
-    # pybase64: the image codec's fast base64 (issue 13)
+    # pybase64: the image codec's fast base64; pykdtree: ICP's nearest points (issue 13)
     ("rpo_camera_fmu.py", {"numpy", "scipy", "pythonfmu", "numba", "embreex", "trimesh", "opencv-python-headless",
                            "pybase64"}),
     ("rpo_estimator_fmu.py", {"numpy", "scipy", "pythonfmu", "filterpy", "trimesh", "embreex",
-                              "opencv-python-headless", "pybase64"}),
+                              "opencv-python-headless", "pybase64", "pykdtree"}),
 ])
 def test_requirements_are_what_the_fmu_imports(script, expected):
     reqs = requirements(FMU_DIR / script)
