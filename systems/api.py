@@ -29,6 +29,7 @@ from rpo.errors import RpoError
 from rpo.fmus.locations import SHIPPED_FMU_DIR, fmu_dir as _fmu_dir
 from rpo.systems.errors import SystemStructureError
 from rpo.systems.master.options import RunOptions
+from rpo.systems.kernel_cache import mark_warm
 from rpo.systems.outputs import claim
 from rpo.systems.structure import SystemStructure, vector_elements
 
@@ -268,6 +269,7 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
         if out_dir is not None:
             _record_run(system, structure, set or {}, fmu_dir, run_options)
         raw = simulate_system(structure, run_options)
+        mark_warm([c.fmu for c in structure.components])  # the command line's first-run message (kernel_cache.py)
         summary = {"values": {"simulated_time": raw.sim_time, "wall_time": raw.wall_time,
                               "real_time_factor": raw.real_time_factor},
                    "units": {"simulated_time": "s", "wall_time": "s", "real_time_factor": "1"}}

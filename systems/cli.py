@@ -73,6 +73,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("names", nargs="*", help="only FMUs whose script name contains one of these")
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (default $RPO_FMU_DIR, build/fmus in a checkout, else the user cache)")
+    p.add_argument("--no-kernels", action="store_true",
+                   help="do not compile the numba kernels (by default done once, with a 10 s main-job run)")
     p.set_defaults(func=_cmd_build)
 
     p = sub.add_parser("run", help="run a system (.ssd or .ssp); default: the closed-loop manoeuvre")
@@ -147,9 +149,29 @@ def _info(args, message: str) -> None:
 def _cmd_build(args) -> int:
     from rpo.systems.api import build_fmus
 
-    for path in build_fmus(args.out, args.names or None):
+    built = build_fmus(args.out, args.names or None)
+    for path in built:
         print(f"built {path}")
+    if not args.names and not args.no_kernels:
+        _warm_kernels(args.out)
     return 0
+
+
+def _warm_kernels(fmu_dir: Path | None) -> None:
+    """Fill the kernel cache with a 10 s main job when it is cold (issue 13.6): the first run is then fast."""
+    from rpo.systems.api import load_system, run
+    from rpo.systems.kernel_cache import cold_kernels, numba_cache_dir
+
+    system = DEFAULT_SYSTEMS[0]
+    fmus = [c.fmu for c in load_system(system, fmu_dir=fmu_dir, build=False).components]
+    if not cold_kernels(fmus):
+        print(f"kernels already compiled in {numba_cache_dir()}")
+        return
+    print(f"compiling the numba kernels into {numba_cache_dir()} (a 10 s {system} run, about a minute once)...",
+          flush=True)
+    t0 = time.perf_counter()
+    run(system, stop_time=10.0, report=False, fmu_dir=fmu_dir)  # marks them warm when it finishes
+    print(f"kernels compiled in {time.perf_counter() - t0:.1f} s")
 
 
 def ensure_fmus_built(structure, folder: Path | None = None) -> None:
@@ -177,6 +199,7 @@ def _cmd_run(args) -> int:
     from rpo.systems.api import scenario_report as report_for
     from rpo.systems.master.options import RunOptions
     from rpo.systems.master.run import simulate_system
+    from rpo.systems.kernel_cache import cold_kernels, mark_warm, numba_cache_dir
     from rpo.systems.outputs import claim
 
     request = _again(args) if args.again is not None else _request(args)
@@ -191,6 +214,10 @@ def _cmd_run(args) -> int:
         report = None
     watchers = report.observers(structure) if report else []
     stop_time, savers = _replay_and_images(structure, request.stop_time, args.save_images)
+    fmus = [c.fmu for c in structure.components]
+    if cold_kernels(fmus):  # numba is silent while it compiles: say why this run takes longer
+        _info(args, f"rpo: first run of this code here: numba compiles its kernels into {numba_cache_dir()} "
+                    f"(about 40 s more, once; `rpo build` does it ahead)")
     _info(args, f"rpo: running {request.system} -> {out}/")
     t0 = time.perf_counter()
     options = RunOptions(stop_time=stop_time, output_interval=request.output_interval,
@@ -200,6 +227,7 @@ def _cmd_run(args) -> int:
     with claim(out):  # held over the run and its report: a second run into it is refused
         provenance.write_run_json(out, request, structure, args.argv)
         result = simulate_system(structure, options)
+        mark_warm(fmus)
         _info(args, f"rpo: {result.sim_time:.1f} s simulated in {time.perf_counter() - t0:.2f} s "
                     f"({result.real_time_factor:.1f}x real time); results in {result.csv_path}")
         if report is not None:
