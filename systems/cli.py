@@ -18,6 +18,10 @@ from pathlib import Path
 # 2-core machine once numba's threads are busy; these loops are all small matrices.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# pykdtree's OpenMP queries (ICP): one thread did as well in the main job (3 alternating pairs of 300 s runs,
+# wall -0.3 to -0.5 s) and does not oversubscribe a campaign's worker processes; numba's renderer keeps its
+# own thread count (NUMBA_NUM_THREADS), measured the same 18.4 ms a pair either way
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from rpo.errors import RpoError  # noqa: E402
 

@@ -276,8 +276,11 @@ class Fusion:
                     return verdict
                 verdict = Classification(True, f"re-initialised after {self.rejections} rejections ({verdict.reason})",
                                          initialised=True)
-                self._initialize(m, D_CH, q_TI)
-                self.fix = (m.t_capture, q_TI)  # the rate is the guess again: the next image checks it
+                # the pose restarts from the fit; the velocity and rate the filters had run up are kept, as
+                # on a re-acquisition: the rate guess would put the next prediction tens of degrees off at a
+                # fast tumble (issue 11). The next image still checks the rate (fix, initialised).
+                self._initialize(m, D_CH, q_TI, self._running_rates())
+                self.fix = (m.t_capture, q_TI)
             else:
                 self.pos.update(m.r_CT_C, D_CH, R_r)
                 self.att.update(q_TI, R_a)
@@ -333,8 +336,12 @@ class Fusion:
                                                                              self.cfg.sigma_v0**2 * np.eye(3))
             return v, P_vv, omega, P_ww
         if m.kind == "acquire" and running:  # re-acquired: the rates survive a lost pose
-            return self.pos.x[3:], self.pos.P[3:, 3:], self.att.omega_IT_T.copy(), self.att.P[3:, 3:]
+            return self._running_rates()
         return None
+
+    def _running_rates(self) -> tuple:
+        """(v_TC_H, P_vv, omega_IT_T, P_ww) of the running filters, to keep across a re-initialisation."""
+        return self.pos.x[3:].copy(), self.pos.P[3:, 3:].copy(), self.att.omega_IT_T.copy(), self.att.P[3:, 3:].copy()
 
     def _initialize(self, m: ImageMeasurement, D_CH: np.ndarray, q_TI: np.ndarray, rates: tuple | None = None) -> None:
         c = self.cfg

@@ -245,3 +245,27 @@ def test_turn_since_fix_bounds_the_targets_reach_from_the_prediction():
     # the truth may differ from the guess by the largest rate plus the guess itself, for 7 s
     assert f.turn_since_fix(7.0, 0.3) == pytest.approx((0.3 + np.radians(5.0)) * 7.0, rel=1e-4)
     assert f.turn_since_fix(-1.0, 0.3) is None  # before the fix
+
+
+def test_reinitialisation_after_rejections_keeps_the_running_rate():
+    """Issue 11: three position outliers restart the pose, not the tumble rate the filter had."""
+    f = _fusion()
+    f.fuse(_meas(0.0))
+    omega = np.array([0.02, -0.12, 0.05])  # [rad/s], as a rate check would have set it
+    f.att.omega_IT_T = omega.copy()
+    f.pos.x[3:] = [0.001, -0.002, 0.0005]
+    v_before = f.pos.x[3:].copy()
+    far = R_CT + np.array([2.0, 0.0, 0.0])
+    for k in range(1, 4):
+        f.advance(k - 1.0, 1.0)
+        verdict = f.fuse(_meas(float(k), r=far))
+    assert "re-initialised" in verdict.reason and verdict.initialised
+    # the kept rate is the one carried over the 3 s by Euler's torque-free equations (independent
+    # reference: solve_ivp), not the guess (zero)
+    from scipy.integrate import solve_ivp
+
+    I = np.array([1300.0, 1700.0, 2000.0])
+    euler = solve_ivp(lambda t, w: -np.cross(w, I * w) / I, (0.0, 3.0), omega, rtol=1e-11, atol=1e-14).y[:, -1]
+    np.testing.assert_allclose(f.att.omega_IT_T, euler, rtol=0, atol=1e-6)
+    assert np.linalg.norm(f.pos.x[3:] - v_before) < 1e-3
+    assert f.fix is not None and f.fix[0] == 3.0  # the next image still checks the rate
