@@ -332,8 +332,7 @@ class Fusion:
             # two attitude measurements dt apart: their difference's noise over dt (2 R / dt^2),
             # doubled for the correlation with the attitude at the second one, left out here
             P_ww = 4.0 * self.cfg.R_att_for(m) / dt**2
-            v, P_vv = (self.pos.x[3:], self.pos.P[3:, 3:]) if running else (self.cfg.v_TC_H0,
-                                                                             self.cfg.sigma_v0**2 * np.eye(3))
+            v, P_vv = self._running_rates()[:2] if running else (self.cfg.v_TC_H0, self.cfg.sigma_v0**2 * np.eye(3))
             return v, P_vv, omega, P_ww
         if m.kind == "acquire" and running:  # re-acquired: the rates survive a lost pose
             return self._running_rates()

@@ -201,19 +201,14 @@ def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray, point_weight: float
     A = np.hstack((np.cross(x, n), n))
     e = x - y
     b = -np.einsum("ij,ij->i", e, n)
-    if robust_k > 0.0:
-        scale = 1.4826 * float(np.median(np.abs(b)))
-        if scale > 0.0:
-            u = b / (robust_k * scale)
-            Aw = A * (1.0 / (1.0 + u * u))[:, None]
-            # numpy's own loops, not BLAS: a BLAS product of these operands rounds differently when the
-            # FMU is stepped from libcosim's worker thread, and ICP's stopping test amplifies the last bit
-            H, g = np.einsum("ij,ik->jk", Aw, A), np.einsum("ij,i->j", Aw, b)
-        else:  # every pair already on its plane: nothing to weigh
-            H, g = A.T @ A, A.T @ b
+    w = _cauchy_weights(b, robust_k)
+    if w is None:
+        H, g = A.T @ A, A.T @ b
     else:
-        H = A.T @ A
-        g = A.T @ b
+        Aw = A * w[:, None]
+        # numpy's own loops, not BLAS: a BLAS product of these operands rounds differently when the
+        # FMU is stepped from libcosim's worker thread, and ICP's stopping test amplifies the last bit
+        H, g = np.einsum("ij,ik->jk", Aw, A), np.einsum("ij,i->j", Aw, b)
     if point_weight > 0:
         # point term: J = [-[x]x, I], r = e; sum J^T J and -J^T r in closed form
         sx = x.sum(axis=0)
@@ -224,6 +219,20 @@ def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray, point_weight: float
         g = g + point_weight * np.concatenate((-np.cross(x, e).sum(axis=0), -e.sum(axis=0)))
     sol, *_ = np.linalg.lstsq(H, g, rcond=1e-10)
     return sol[:3], sol[3:]
+
+
+def _cauchy_weights(b: np.ndarray, robust_k: float) -> np.ndarray | None:
+    """Cauchy weights of the plane residuals ``b`` (:class:`IcpConfig`); None for plain least squares.
+
+    None too when every pair is already on its plane (zero robust scale): there is nothing to weigh.
+    """
+    if not robust_k > 0.0:
+        return None
+    scale = 1.4826 * float(np.median(np.abs(b)))
+    if not scale > 0.0:
+        return None
+    u = b / (robust_k * scale)
+    return 1.0 / (1.0 + u * u)
 
 
 @dataclass(frozen=True)
