@@ -59,9 +59,10 @@ class Result:
     samples : ndarray
         Structured array: ``time`` [s] and one float column per recorded
         ``"component.variable"`` (vectors as ``name[1]``, ``name[2]`` ...).
-        With ``out`` the run keeps no samples in memory: they are read back
-        from ``results.csv`` on first use (an ``OutputError`` if another run
-        has replaced the file since).
+        With ``out`` the samples are the CSV writer's copy of the rows, up
+        to 64 MiB of them; a longer run keeps none in memory and reads them
+        back from ``results.csv`` on first use (an ``OutputError`` if another
+        run has replaced the file since).
     summary : dict
         The scenario report's summary values by snake_case key
         (``summary.json``'s ``values``) where the system has a report, else
@@ -93,7 +94,7 @@ class Result:
 
     @property
     def samples(self) -> np.ndarray:
-        """The structured array of the results (read from ``results.csv`` on first use)."""
+        """The structured array of the results (the writer's copy, or read from ``results.csv`` on first use)."""
         if callable(self._samples):
             object.__setattr__(self, "_samples", self._samples())  # frozen: cache once
         return self._samples

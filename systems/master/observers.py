@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import os
 import warnings
+from array import array
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -99,6 +100,11 @@ class Observer:
     def on_finish(self, ok: bool, message: str = "") -> None: ...
 
 
+#: rows of doubles a :class:`CsvWriter` keeps in memory beside its file [bytes]: the main job's
+#: 10 001 rows of 123 columns are 9.8 MB, and parsing them back costs ~0.6 s
+MIRROR_BYTES = 64 * 2**20
+
+
 class CsvWriter(Observer):
     """Stream samples to a CSV file that ``fmpy.util.read_csv`` reads.
 
@@ -113,6 +119,11 @@ class CsvWriter(Observer):
     (:mod:`~rpo.systems.master.csv_helper`) so that the master's core only
     hands raw values over; ``helper=False``, or a helper that cannot start,
     writes in this process instead (the same text).
+
+    Beside the file it keeps the rows' doubles in memory up to
+    :data:`MIRROR_BYTES` (:meth:`mirrored`), so that the report of a run
+    reads its samples without parsing the file again. A longer run drops
+    them at that size: memory stays bounded however long the run.
     """
 
     def __init__(self, path: str | Path, helper: bool = True) -> None:
@@ -122,8 +133,13 @@ class CsvWriter(Observer):
         self._lines: LineWriter | None = None
         self._helper: HelperWriter | None = None
         self._text = RowText(0)
+        self._names: list[str] = []
+        self._mirror: bytearray | None = None  # every row's doubles so far; None once dropped
+        self._finished_ok = False
 
     def on_start(self, columns, t0, t_stop):
+        self._names = ["time", *columns]
+        self._mirror, self._finished_ok = bytearray(), False
         self._lines = LineWriter(self.path)
         self._lines.write(",".join(f'"{c}"' for c in ["time", *columns]) + "\n", "the header")
         self._text = RowText(len(columns) + 1)
@@ -140,8 +156,30 @@ class CsvWriter(Observer):
             self._helper.write(values, floats=type(row) is FloatRow)
         else:
             self._lines.write(self._text.line(values), f"the row at t={t:g} s")
+        if self._mirror is not None:
+            self._mirror += array("d", values).tobytes()  # float(v) of each value, as the file's repr
+            if len(self._mirror) > MIRROR_BYTES:
+                self._mirror = None
+
+    def mirrored(self) -> np.ndarray | None:
+        """The samples written, from memory: what :func:`read_results` reads back from the file.
+
+        Returns
+        -------
+        ndarray or None
+            Structured, ``time`` and one float64 field per column, the same
+            doubles as the file's (values are written with ``repr``); None if
+            the run did not finish cleanly or wrote more than :data:`MIRROR_BYTES`.
+        """
+        if self._mirror is None or not self._finished_ok:
+            return None
+        dtype = np.dtype([(n, np.float64) for n in self._names])
+        values = np.frombuffer(self._mirror, dtype=np.float64).reshape(-1, len(self._names))
+        self._mirror = None  # handed over once: the array now owns the only reference
+        return values.view(dtype).ravel()
 
     def on_finish(self, ok, message=""):
+        self._finished_ok = ok
         helper, self._helper = self._helper, None
         if self._lines is not None:
             self._lines.close()

@@ -68,9 +68,10 @@ PROGRESS_TICKS = 10  # observers hear on_progress every this many ticks
 class RunResult:
     """What a run leaves behind.
 
-    ``samples`` are kept in memory only for a run without an output folder;
-    with one they went to ``results.csv`` only (memory stays flat however
-    long the run) and are read back from it on first use.
+    ``samples`` are kept in memory for a run without an output folder. With
+    one they go to ``results.csv``; the writer's copy of the rows comes along
+    up to :data:`~rpo.systems.master.observers.MIRROR_BYTES`, and a longer run
+    (memory stays bounded however long) reads them back from the file on first use.
     """
 
     csv_path: Path | None
@@ -156,7 +157,7 @@ def execute(system: Any, open_all: Callable[[list], ContextManager[dict[str, Any
     check_manipulators(system, options.manipulators)
     check_out_dir(options.out_dir)
     csv = CsvWriter(Path(options.out_dir) / "results.csv") if options.out_dir is not None else None
-    memory = MemoryRecorder() if csv is None else None  # with a folder the samples go to disk only
+    memory = MemoryRecorder() if csv is None else None  # with a folder the writer keeps them (bounded)
     watchers = [w for w in (memory, *options.observers, csv) if w is not None] \
         + ([progress_observer(system.name)] if options.progress else [])  # a bar on a terminal only
     folder = claim(options.out_dir) if csv is not None else contextlib.nullcontext()
@@ -169,7 +170,7 @@ def execute(system: Any, open_all: Callable[[list], ContextManager[dict[str, Any
         steps = {name: s.steps for name, s in slaves.items()}
     interrupts.check()  # a SIGTERM during the clean-up
     return RunResult(csv.path if csv else None, time.perf_counter() - wall0, n_ticks * system.base_step, steps,
-                     cpu, memory.result() if memory else None, csv.stamp if csv else None)
+                     cpu, memory.result() if memory else csv.mirrored(), csv.stamp if csv else None)
 
 
 def _loop(system: Any, slaves: dict[str, Any], watchers: list[Observer], options: RunOptions,

@@ -200,15 +200,34 @@ def test_a_full_disk_mid_run_keeps_whole_lines_and_ends_in_one_line(shipped, tmp
     assert not (out / "summary.json").exists()  # no report on a failed run
 
 
-def test_with_an_output_folder_samples_stream_to_disk_only_and_read_back_the_same(shipped, tmp_path):
+def test_with_an_output_folder_samples_come_from_the_writer_as_the_file_reads_back(shipped, tmp_path):
+    from rpo.systems.master.observers import read_results
     from rpo.systems.master.options import RunOptions
     from rpo.systems.master.run import simulate_system
 
     structure = shipped("free_drift")
     on_disk = simulate_system(structure, RunOptions(stop_time=20.0, out_dir=tmp_path))
-    assert on_disk.memory is None  # nothing kept during the run: memory flat however long
+    assert on_disk.memory is not None  # the writer's copy: the file is not parsed again
+    back = read_results(on_disk.csv_path)
     in_memory = simulate_system(structure, RunOptions(stop_time=20.0))
-    assert on_disk.samples.dtype == in_memory.samples.dtype and len(on_disk.samples) == 201
+    assert on_disk.samples.dtype == back.dtype == in_memory.samples.dtype and len(on_disk.samples) == 201
+    for name in in_memory.samples.dtype.names:
+        np.testing.assert_array_equal(on_disk.samples[name], back[name], err_msg=name)
+        np.testing.assert_array_equal(on_disk.samples[name], in_memory.samples[name], err_msg=name)
+
+
+def test_a_run_longer_than_the_writers_copy_keeps_nothing_and_reads_the_file_back(shipped, tmp_path, monkeypatch):
+    from rpo.systems.master import observers
+    from rpo.systems.master.options import RunOptions
+    from rpo.systems.master.run import simulate_system
+
+    structure = shipped("free_drift")
+    in_memory = simulate_system(structure, RunOptions(stop_time=20.0))
+    row = 8 * len(in_memory.samples.dtype.names)
+    monkeypatch.setattr(observers, "MIRROR_BYTES", 100 * row)  # 100 rows of the 201
+    on_disk = simulate_system(structure, RunOptions(stop_time=20.0, out_dir=tmp_path))
+    assert on_disk.memory is None  # dropped at the bound: memory stays bounded however long
+    assert len(on_disk.samples) == 201
     for name in in_memory.samples.dtype.names:
         np.testing.assert_array_equal(on_disk.samples[name], in_memory.samples[name], err_msg=name)
 

@@ -45,6 +45,33 @@ def test_a_row_with_integers_is_written_as_before(tmp_path):
     assert csv.path.read_text().splitlines()[1:] == ["0.0,3.0,1", "0.1,3.0,0"]
 
 
+@pytest.mark.parametrize("helper", [True, False])
+def test_the_writers_copy_is_the_file_read_back_to_the_bit(tmp_path, helper):
+    # signed zeros, a subnormal, infinities, integers and booleans: what the file holds as text
+    rows = [[0.0, -0.0, 5e-324, 3], [float("inf"), -float("inf"), 1.0 / 3.0, True],
+            [np.nextafter(1.0, 2.0), -1e300, float("nan"), False]]
+    csv = CsvWriter(tmp_path / "results.csv", helper=helper)
+    csv.on_start(["a", "b", "c", "n"], 0.0, 0.2)
+    for n, row in enumerate(rows):
+        csv.on_sample(0.1 * n, list(row))
+    csv.on_finish(True)
+    mine, back = csv.mirrored(), read_results(csv.path, csv.stamp)
+    assert mine.dtype == back.dtype and mine.shape == back.shape == (3,)
+    for name in back.dtype.names:
+        a, b = mine[name], back[name]
+        assert np.array_equal(np.isnan(a), np.isnan(b)), name
+        assert np.array_equal(a[~np.isnan(a)].view(np.uint64), b[~np.isnan(b)].view(np.uint64)), name
+    assert csv.mirrored() is None  # handed over once
+
+
+def test_a_failed_run_hands_no_copy_over(tmp_path):
+    csv = CsvWriter(tmp_path / "results.csv")
+    csv.on_start(["a"], 0.0, 0.1)
+    csv.on_sample(0.0, [1.0])
+    csv.on_finish(False)
+    assert csv.mirrored() is None  # the caller reads what is on disk
+
+
 class _Counting:
     """A slave whose outputs are ``[k, 10 k]`` after k changes; counts its reads."""
 
