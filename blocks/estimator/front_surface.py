@@ -102,17 +102,32 @@ class FrontSurfaceModel:
         xs = (-0.5, 0.5) if both else (-0.5,)
         return [D_TC @ (D_KC.T @ np.array([s * rig.baseline, 0.0, 0.0]) - r_CT_C) for s in xs]
 
-    def _in_view(self, X_T: np.ndarray, D_CT: np.ndarray, r_CT_C: np.ndarray, rig: Any, both: bool) -> np.ndarray:
+    def _in_view(self, X_T: np.ndarray, D_CT: np.ndarray, r_CT_C: np.ndarray, rig: Any, both: bool,
+                 margin: float = 0.0, z_min: float = 1e-6) -> np.ndarray:
+        """Points in front of the camera(s) that project inside the image, ``margin`` px in from its edges."""
         p_K = (X_T @ D_CT.T + r_CT_C) @ np.asarray(rig.D_KC, dtype=float).T
         z = p_K[:, 2]
-        ok = z > 1e-6
+        ok = z > z_min
         zs = np.where(ok, z, 1.0)
+        lo = -0.5 + margin
         v = rig.fy * p_K[:, 1] / zs + rig.cy
-        ok &= (v >= -0.5) & (v <= rig.height - 0.5)
+        ok &= (v >= lo) & (v <= rig.height - 0.5 - margin)
         for s in (-0.5, 0.5) if both else (-0.5,):
             u = rig.fx * (p_K[:, 0] - s * rig.baseline) / zs + rig.cx
-            ok &= (u >= -0.5) & (u <= rig.width - 0.5)
+            ok &= (u >= lo) & (u <= rig.width - 0.5 - margin)
         return ok
+
+    def _wholly_in_view(self, D_CT: np.ndarray, r_CT_C: np.ndarray, rig: Any, both: bool) -> bool:
+        """Whether every point of the mesh projects inside the image: then no sample needs the test.
+
+        A pinhole camera maps a triangle in front of it onto the triangle of
+        its projected vertices, and the image is convex: when every vertex is
+        1 mm or more in front and projects 1 px or more inside the edges, so
+        does every sample (the samples' rounding is ~1e-13 px). Checking the
+        mesh's few vertices instead of ~15 000 samples gives the same
+        candidates (``tests/blocks/estimator/test_front_surface.py``).
+        """
+        return bool(self._in_view(self.vertices_T, D_CT, r_CT_C, rig, both, margin=1.0, z_min=1e-3).all())
 
     def _unoccluded(self, X_T: np.ndarray, centres: list[np.ndarray]) -> np.ndarray:
         """Candidates seen from every camera centre: no mesh hit nearer than the candidate.
@@ -190,11 +205,17 @@ class FrontSurfaceModel:
         for c in centres:
             front &= N @ c > self._nX
         cand = np.flatnonzero(front)
-        cand = cand[self._in_view(X[cand], D_CT, r, rig, both_cameras)]
+        if not self._wholly_in_view(D_CT, r, rig, both_cameras):
+            cand = cand[self._in_view(X[cand], D_CT, r, rig, both_cameras)]
         cand = np.random.default_rng(seed).permutation(cand)
         chosen: list[np.ndarray] = []
-        n_have, start, batch = 0, 0, max(2 * int(n_points), 64)
+        n_have, start = 0, 0
         while n_have < n_points and start < len(cand):
+            # The first unoccluded candidates in the drawn order, whatever the batches: each ray is
+            # cast on its own. 85-90 % of the candidates are unoccluded in a typical view, so a
+            # batch of 1.25 x what is missing (at the yield seen so far) casts few rays in vain.
+            seen_yield = n_have / start if start else 1.0
+            batch = int(1.25 * (n_points - n_have) / max(seen_yield, 0.05)) + 64
             idx = cand[start:start + batch]
             ok = self._unoccluded(X[idx], centres)
             chosen.append(idx[ok][: n_points - n_have])

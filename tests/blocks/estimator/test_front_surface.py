@@ -139,3 +139,54 @@ def test_tiny_requests(n):
     fsm = FrontSurfaceModel(default_target(), 5000)
     fs = fsm.visible(Q_ID, np.array([0.0, -18.0, 0.0]), RIG, n)
     assert fs.n_points == n
+
+
+def _visible_every_sample_tested(fsm, q_TC, r_CT_C, n_points, seed=0):
+    """The front surface as first written: every sample through the view test, batches of 2 n."""
+    D_TC = dcm(q_TC)
+    centres = fsm._camera_centres_T(D_TC, r_CT_C, RIG, True)
+    front = np.ones(len(fsm.points_T), bool)
+    for c in centres:
+        front &= fsm.normals_T @ c > fsm._nX
+    cand = np.flatnonzero(front)
+    cand = cand[fsm._in_view(fsm.points_T[cand], D_TC.T, r_CT_C, RIG, True)]
+    cand = np.random.default_rng(seed).permutation(cand)
+    chosen, n_have, start, batch = [], 0, 0, max(2 * n_points, 64)
+    while n_have < n_points and start < len(cand):
+        idx = cand[start:start + batch]
+        ok = fsm._unoccluded(fsm.points_T[idx], centres)
+        chosen.append(idx[ok][: n_points - n_have])
+        n_have += len(chosen[-1])
+        start += batch
+    return np.sort(np.concatenate(chosen)) if chosen else np.zeros(0, dtype=np.intp)
+
+
+def test_the_view_shortcut_and_the_batches_choose_the_same_samples():
+    # the shortcut (mesh vertices in view) and the batch sizes may save work, never change the choice:
+    # whole views from 5 to 50 m, the target half out of the image, and more points wanted than visible
+    fsm = FrontSurfaceModel(default_target())
+    rng = np.random.default_rng(11)
+    wholly, partly = 0, 0
+    for k in range(40):
+        q = Rotation.random(random_state=rng.integers(1 << 30)).as_quat()
+        rng_m = rng.uniform(5.0, 50.0)
+        lateral = rng.uniform(-0.45, 0.45, 2) * rng_m if k % 3 == 0 else np.zeros(2)
+        r = np.array([lateral[0], -rng_m, lateral[1]])
+        n = (1000, 300, 20000)[k % 3]
+        fs = fsm.visible(q, r, RIG, n, seed=k)
+        ref = _visible_every_sample_tested(fsm, q, r, n, seed=k)
+        np.testing.assert_array_equal(fs.points_T, fsm.points_T[ref])
+        np.testing.assert_array_equal(fs.normals_T, fsm.normals_T[ref])
+        inside = fsm._wholly_in_view(dcm(q).T, r, RIG, True)
+        wholly, partly = wholly + inside, partly + (not inside)
+    assert wholly >= 10 and partly >= 5  # both paths were taken
+
+
+def test_wholly_in_view_means_every_sample_passes_the_view_test():
+    fsm = FrontSurfaceModel(default_target())
+    for r in (np.array([0.0, -18.0, 0.0]), np.array([0.0, -6.0, 0.0]), np.array([7.0, -18.0, 0.0])):
+        D_CT = np.eye(3)
+        every = fsm._in_view(fsm.points_T, D_CT, r, RIG, True).all()
+        assert fsm._wholly_in_view(D_CT, r, RIG, True) <= every  # never claims more than the samples show
+    assert fsm._wholly_in_view(np.eye(3), np.array([0.0, -18.0, 0.0]), RIG, True)
+    assert not fsm._wholly_in_view(np.eye(3), np.array([7.0, -18.0, 0.0]), RIG, True)  # off the edge
