@@ -205,12 +205,14 @@ def _lr_consistent(raw: np.ndarray, raw_r_mirrored: np.ndarray, invalid_level: i
     ``raw_r_mirrored`` is BM's disparity of the mirrored, swapped pair (1/16 px),
     column ``cols - 1 - x`` holding the right image's column x.
     """
-    cols = raw.shape[1]
+    rows, cols = raw.shape
     d16 = raw.astype(np.int32)
     ur = np.arange(cols, dtype=np.int32) - ((d16 + 8) >> 4)  # nearest right pixel u - d
     inside = (ur >= 0) & (ur < cols)
     np.clip(ur, 0, cols - 1, out=ur)
-    d_r = np.take_along_axis(raw_r_mirrored, (cols - 1) - ur, axis=1)
+    # column cols - 1 - ur of the same row, by flat index: take_along_axis builds index grids (3x the time)
+    flat = np.subtract(np.arange(rows, dtype=np.int32)[:, None] * cols + (cols - 1), ur, out=ur)
+    d_r = np.take(raw_r_mirrored, flat)
     diff = np.abs(np.subtract(d16, d_r, out=d16), out=d16)
     # whole 1/16 px steps: |diff| <= 16 max_diff holds exactly when |diff| <= floor(16 max_diff)
     return inside & (d_r > invalid_level) & (diff <= int(np.floor(16.0 * max_diff)))
@@ -299,11 +301,12 @@ def _coarse_disparity(left: np.ndarray, right: np.ndarray, config: StereoConfig,
 def _depth_gated(block: np.ndarray, corner: tuple[int, int], rig: Any,
                  config: StereoConfig) -> tuple[np.ndarray, ...]:
     """Matched pixels of a disparity block inside the depth gate: ``u, v, d`` (image pixels, float64 px)."""
-    vb, ub = np.nonzero(block > 0)  # raster order, as in the whole image
-    d = block[vb, ub].astype(float)
+    flat = np.flatnonzero(block > 0)  # raster order, as in the whole image; flat: 2-D gathers cost 3x
+    d = np.take(block, flat).astype(float)
     z = rig.fx * rig.baseline / d  # reproject's depth, to the bit
     gate = (z >= config.z_min) & (z <= config.z_max)
-    return ub[gate] + corner[1], vb[gate] + corner[0], d[gate]
+    vb, ub = np.divmod(flat[gate], block.shape[1])
+    return ub + corner[1], vb + corner[0], d[gate]
 
 
 def _thinned(u: np.ndarray, v: np.ndarray, d: np.ndarray, config: StereoConfig) -> tuple[np.ndarray, ...]:
@@ -368,10 +371,11 @@ def stereo_points(left: np.ndarray, right: np.ndarray, rig: Any, config: StereoC
         return _empty(left.shape)
     block, v0, u0 = _coarse_disparity(left, right, config, region)
     u, v, d = _depth_gated(block, (v0, u0), rig, config)
+    flat = v * left.shape[1] + u  # scattered by flat index: 2-D fancy indexing costs ~2x
     disp = np.zeros(left.shape, np.float32)
-    disp[v, u] = d  # float32 -> float64 -> float32: the block's values
+    disp.ravel()[flat] = d  # float32 -> float64 -> float32: the block's values
     valid = np.zeros(left.shape, bool)
-    valid[v, u] = True
+    valid.ravel()[flat] = True
     n_valid = int(u.size)
     u, v, d = _thinned(u, v, d, config)
     # the sub-pixel refinement runs after the thinning, on the kept pixels only

@@ -223,3 +223,49 @@ def test_an_error_of_the_search_beside_is_raised_in_the_caller():
     with pytest.raises(PortError, match="broken search: 3"):
         Beside(bad, 3).result()
     assert Beside(lambda a, b: a + b, 2, 5).result() == 7
+
+
+def _lr_by_the_definition(raw, raw_r_mirrored, invalid_level, max_diff):
+    """The left-right check pixel by pixel: the right map's value at the nearest u - d agrees."""
+    rows, cols = raw.shape
+    ok = np.zeros(raw.shape, bool)
+    for r in range(rows):
+        for c in range(cols):
+            d = int(raw[r, c])
+            ur = c - int(np.floor(d / 16.0 + 0.5))  # nearest whole pixel, halves up
+            if not 0 <= ur < cols:
+                continue
+            d_r = int(raw_r_mirrored[r, cols - 1 - ur])  # the mirrored map holds column x at cols - 1 - x
+            ok[r, c] = d_r > invalid_level and abs(d - d_r) <= 16.0 * max_diff
+    return ok
+
+
+@pytest.mark.parametrize("max_diff", [0.0, 1.0, 1.5])
+def test_lr_check_equals_the_definition_pixel_by_pixel(max_diff):
+    from rpo.blocks.estimator.stereo import _lr_consistent
+
+    rng = np.random.default_rng(3)
+    invalid = -16
+    # disparities up to 40 px in 1/16 px, a fifth invalid, so that u - d falls off both edges
+    raw = rng.integers(0, 40 * 16, (23, 57)).astype(np.int16)
+    raw_r = np.clip(raw[:, ::-1] + rng.integers(-40, 41, raw.shape), 0, None).astype(np.int16)
+    raw[rng.random(raw.shape) < 0.2] = invalid
+    raw_r[rng.random(raw.shape) < 0.2] = invalid
+    got = _lr_consistent(raw, raw_r, invalid, max_diff)
+    want = _lr_by_the_definition(raw, raw_r, invalid, max_diff)
+    assert got.any() and not got.all()
+    np.testing.assert_array_equal(got, want)
+
+
+def test_depth_gate_keeps_the_raster_order_and_values_of_the_block():
+    from rpo.blocks.estimator.stereo import _depth_gated
+
+    rng = np.random.default_rng(4)
+    block = (rng.integers(0, 60 * 16, (31, 45)) / 16.0).astype(np.float32)
+    block[rng.random(block.shape) < 0.3] = 0.0
+    config = dataclasses.replace(StereoConfig(), z_min=5.0, z_max=30.0)
+    u, v, d = _depth_gated(block, (7, 11), RIG, config)
+    want = [(c + 11, r + 7, float(block[r, c])) for r in range(block.shape[0]) for c in range(block.shape[1])
+            if block[r, c] > 0 and 5.0 <= RIG.fx * RIG.baseline / float(block[r, c]) <= 30.0]
+    assert 0 < len(want) < np.count_nonzero(block)
+    assert list(zip(u.tolist(), v.tolist(), d.tolist())) == want
