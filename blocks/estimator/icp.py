@@ -198,7 +198,9 @@ def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray, point_weight: float
     ``least_squares(loss="cauchy")`` solves the same problem, at ~1 ms of call
     overhead per iteration.
     """
-    A = np.hstack((np.cross(x, n), n))
+    A = np.empty((len(x), 6))
+    _cross_into(x, n, A[:, :3])
+    A[:, 3:] = n
     e = x - y
     b = -np.einsum("ij,ij->i", e, n)
     w = _cauchy_weights(b, robust_k)
@@ -216,9 +218,21 @@ def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray, point_weight: float
         Hrr = np.trace(xx) * np.eye(3) - xx
         Hrt = np.array([[0.0, -sx[2], sx[1]], [sx[2], 0.0, -sx[0]], [-sx[1], sx[0], 0.0]])
         H = H + point_weight * np.block([[Hrr, Hrt], [Hrt.T, len(x) * np.eye(3)]])
-        g = g + point_weight * np.concatenate((-np.cross(x, e).sum(axis=0), -e.sum(axis=0)))
+        g = g + point_weight * np.concatenate((-_cross_into(x, e, np.empty(x.shape)).sum(axis=0), -e.sum(axis=0)))
     sol, *_ = np.linalg.lstsq(H, g, rcond=1e-10)
     return sol[:3], sol[3:]
+
+
+def _cross_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Row-wise ``a x b`` into ``out``, with ``np.cross``'s products and differences, bit for bit.
+
+    ``np.cross`` on (n, 3) rows moves axes and allocates per call: twice the time at ICP's sizes.
+    """
+    a0, a1, a2, b0, b1, b2 = a[:, 0], a[:, 1], a[:, 2], b[:, 0], b[:, 1], b[:, 2]
+    np.subtract(a1 * b2, a2 * b1, out=out[:, 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[:, 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[:, 2])
+    return out
 
 
 def _cauchy_weights(b: np.ndarray, robust_k: float) -> np.ndarray | None:

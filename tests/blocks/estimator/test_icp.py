@@ -259,3 +259,16 @@ def test_cauchy_weights_change_nothing_on_exact_pairs():
 def test_robust_k_must_be_zero_or_positive(k):
     with pytest.raises(ParameterError, match="robust_k"):
         IcpConfig(robust_k=k)
+
+
+def test_the_row_cross_product_is_numpys_to_the_bit():
+    from rpo.blocks.estimator.icp import _cross_into
+
+    rng = np.random.default_rng(8)
+    a, b = rng.normal(size=(500, 3)) * 30.0, rng.normal(size=(500, 3))
+    got = _cross_into(a, b, np.empty((500, 3)))
+    np.testing.assert_array_equal(got.view(np.uint64), np.cross(a, b).view(np.uint64))
+    wide = np.zeros((500, 6))
+    _cross_into(a, b, wide[:, :3])  # a column block of a wider array, as the normal equations use it
+    np.testing.assert_array_equal(wide[:, :3], np.cross(a, b))
+    assert not wide[:, 3:].any()
