@@ -108,10 +108,11 @@ class HelperWriter:
         self._pending = bytearray()  # rows not handed over yet (at most a batch)
         self._handed = 0.0  # when rows were last handed over (perf_counter)
 
-    def write(self, values: list[Any], floats: bool = False) -> None:
+    def write(self, values: list[Any], floats: bool = False, packed: bytes | None = None) -> None:
         """Hand one row over (raises the helper's OutputError if it has stopped).
 
         ``floats``: the caller knows every value is a Python float (no check).
+        ``packed``: ``array("d", values).tobytes()`` if the caller has it already.
 
         Rows come in batches of up to :data:`BATCH_BYTES`: one ``os.write``
         and one wake-up of the helper per batch instead of per row (each cost
@@ -122,7 +123,7 @@ class HelperWriter:
         pending = self._pending
         if len(values) == self.n and (floats or set(map(type, values)) == {float}):
             pending += _FLOATS
-            pending += array("d", values).tobytes()
+            pending += packed if packed is not None else array("d", values).tobytes()
         else:
             text = ",".join(literal(v) for v in values).encode()
             pending += _TEXT + struct.pack("<I", len(text)) + text

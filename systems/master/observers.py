@@ -152,12 +152,15 @@ class CsvWriter(Observer):
 
     def on_sample(self, t, row):
         values = [float(t), *row]
+        floats = type(row) is FloatRow
+        packed = array("d", values).tobytes() if floats else None  # once, for the helper and the copy
         if self._helper is not None:
-            self._helper.write(values, floats=type(row) is FloatRow)
+            self._helper.write(values, floats=floats, packed=packed)
         else:
             self._lines.write(self._text.line(values), f"the row at t={t:g} s")
         if self._mirror is not None:
-            self._mirror += array("d", values).tobytes()  # float(v) of each value, as the file's repr
+            # float(v) of each value, as the file's repr
+            self._mirror += packed if packed is not None else array("d", values).tobytes()
             if len(self._mirror) > MIRROR_BYTES:
                 self._mirror = None
 
