@@ -261,6 +261,12 @@ def save_figure(fig, path: Path, **savefig_kw) -> None:
     **savefig_kw
         Passed to ``Figure.savefig`` (``dpi``).
     """
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
+    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
+        # tight_layout() placed the axes and left a placeholder engine, for which savefig would
+        # run one more draw (a layout pass that moves nothing): ~0.1 s a figure, the same pixels
+        fig.set_layout_engine(None)
     buffer = io.BytesIO()
     fig.savefig(buffer, format=path.suffix.lstrip(".") or "png", **savefig_kw)
     write_atomic(path, buffer.getvalue())
