@@ -165,15 +165,18 @@ def _warm_kernels(fmu_dir: Path | None) -> None:
     """Fill the kernel cache with a 10 s main job when it is cold (issue 13.6): the first run is then fast."""
     from rpo.systems.api import load_system, run
     from rpo.systems.kernel_cache import cold_kernels, numba_cache_dir
+    from rpo.systems.kernel_warmup import warm_side_by_side
 
     system = DEFAULT_SYSTEMS[0]
     fmus = [c.fmu for c in load_system(system, fmu_dir=fmu_dir, build=False).components]
     if not cold_kernels(fmus):
         print(f"kernels already compiled in {numba_cache_dir()}")
         return
-    print(f"compiling the numba kernels into {numba_cache_dir()} (a 10 s {system} run, about a minute once)...",
-          flush=True)
+    print(f"compiling the numba kernels into {numba_cache_dir()} on both cores, then a 10 s {system} run "
+          f"(about half a minute, once)...", flush=True)
     t0 = time.perf_counter()
+    for line in warm_side_by_side(fmus):
+        print(f"rpo: {line}; the 10 s run compiles what is missing", file=sys.stderr)
     run(system, stop_time=10.0, report=False, fmu_dir=fmu_dir)  # marks them warm when it finishes
     print(f"kernels compiled in {time.perf_counter() - t0:.1f} s")
 
@@ -204,6 +207,7 @@ def _cmd_run(args) -> int:
     from rpo.systems.master.options import RunOptions
     from rpo.systems.master.run import simulate_system
     from rpo.systems.kernel_cache import cold_kernels, mark_warm, numba_cache_dir
+    from rpo.systems.kernel_warmup import warm_side_by_side
     from rpo.systems.outputs import claim
 
     request = _again(args) if args.again is not None else _request(args)
@@ -220,8 +224,14 @@ def _cmd_run(args) -> int:
     stop_time, savers = _replay_and_images(structure, request.stop_time, args.save_images)
     fmus = [c.fmu for c in structure.components]
     if cold_kernels(fmus):  # numba is silent while it compiles: say why this run takes longer
-        _info(args, f"rpo: first run of this code here: numba compiles its kernels into {numba_cache_dir()} "
-                    f"(about 40 s more, once; `rpo build` does it ahead)")
+        _info(args, f"rpo: first run of this code here: numba compiles its kernels into {numba_cache_dir()}, "
+                    f"on both cores (about 20 s, once; `rpo build` does it ahead)")
+        t_warm = time.perf_counter()
+        failures = warm_side_by_side(fmus)
+        for line in failures:
+            _info(args, f"rpo: {line}; the run compiles what is missing")
+        if not failures:
+            _info(args, f"rpo: kernels compiled in {time.perf_counter() - t_warm:.1f} s")
     _info(args, f"rpo: running {request.system} -> {out}/")
     t0 = time.perf_counter()
     options = RunOptions(stop_time=stop_time, output_interval=request.output_interval,

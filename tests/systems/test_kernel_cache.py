@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from rpo.systems import cli, kernel_cache
+from rpo.systems import cli, kernel_cache, kernel_warmup
 
 MAIN_JOB = ["build/fmus/RpoDynamics.fmu", "RpoCamera.fmu", "RpoEstimator.fmu", "RpoController.fmu"]
 
@@ -63,8 +63,47 @@ def test_build_warms_the_kernels_once(markers, monkeypatch, capsys):
         kernel_cache.mark_warm(MAIN_JOB)
 
     monkeypatch.setattr("rpo.systems.api.run", fake_run)
+    monkeypatch.setattr(kernel_warmup, "warm_side_by_side", lambda fmus: runs.append(("both cores", len(fmus))) or [])
     cli._warm_kernels(None)
-    assert runs == [("proximity", {"stop_time": 10.0, "report": False, "fmu_dir": None})]
+    assert runs == [("both cores", 4), ("proximity", {"stop_time": 10.0, "report": False, "fmu_dir": None})]
     assert "compiling the numba kernels into" in capsys.readouterr().out
     cli._warm_kernels(None)
-    assert len(runs) == 1 and "already compiled" in capsys.readouterr().out
+    assert len(runs) == 2 and "already compiled" in capsys.readouterr().out  # neither again
+
+
+class _FakeHelper:
+    """A helper process that has already ended: exit 0, or 1 with a message for ``failing`` blocks."""
+
+    started: list[list[str]] = []
+
+    def __init__(self, argv, **kwargs):
+        self.blocks = argv[3:]
+        _FakeHelper.started.append(self.blocks)
+        self.returncode = 1 if "controller" in self.blocks else 0
+
+    def communicate(self, timeout=None):
+        return "", ("Traceback ...\nValueError: boom" if self.returncode else "")
+
+
+def test_the_cold_kernels_compile_in_two_processes_and_a_failure_is_named(markers, monkeypatch):
+    _FakeHelper.started = []
+    monkeypatch.setattr(kernel_warmup.subprocess, "Popen", _FakeHelper)
+    failures = kernel_warmup.warm_side_by_side(MAIN_JOB)
+    # the camera alone, the dynamics and the controller together; the estimator has no kernels
+    assert _FakeHelper.started == [["camera"], ["dynamics", "controller"]]
+    assert failures == ["compiling the dynamics, controller kernels failed (exit 1): ValueError: boom"]
+    _FakeHelper.started = []
+    kernel_cache.mark_warm(["RpoCamera.fmu", "RpoController.fmu"])
+    assert kernel_warmup.warm_side_by_side(MAIN_JOB) == []
+    assert _FakeHelper.started == [["dynamics"]]  # only what is still cold
+    kernel_cache.mark_warm(MAIN_JOB)
+    _FakeHelper.started = []
+    assert kernel_warmup.warm_side_by_side(MAIN_JOB) == [] and _FakeHelper.started == []
+
+
+def test_the_helpers_first_calls_run_each_block_and_refuse_an_unknown_one():
+    # with the cache of this machine, warm: this checks the calls, not the compile time
+    for block in ("camera", "dynamics", "controller"):
+        kernel_warmup._first_calls(block)
+    with pytest.raises(ValueError, match="no kernels to warm for block 'estimator'"):
+        kernel_warmup._first_calls("estimator")
