@@ -60,7 +60,7 @@ class Result:
         Structured array: ``time`` [s] and one float column per recorded
         ``"component.variable"`` (vectors as ``name[1]``, ``name[2]`` ...).
         With ``out`` the samples are the CSV writer's copy of the rows, up
-        to 64 MiB of them; a longer run keeps none in memory and reads them
+        to 16 MiB of them; a longer run keeps none in memory and reads them
         back from ``results.csv`` on first use (an ``OutputError`` if another
         run has replaced the file since).
     summary : dict

@@ -102,7 +102,7 @@ class Observer:
 
 #: rows of doubles a :class:`CsvWriter` keeps in memory beside its file [bytes]: the main job's
 #: 10 001 rows of 123 columns are 9.8 MB, and parsing them back costs ~0.6 s
-MIRROR_BYTES = 64 * 2**20
+MIRROR_BYTES = 16 * 2**20
 
 
 class CsvWriter(Observer):
