@@ -6,9 +6,10 @@
 Prints the process's resident memory (RSS, from /proc/self/statm) every
 ``--every`` simulated seconds, then its growth from the first reading after
 warm-up (10 % of the run) to the end, per 1000 simulated seconds and per
-wall-clock second. With an output folder the master keeps no samples in
-memory (they stream to ``results.csv``; ``Result.samples`` and the report
-read them back afterwards), so the growth should be ~0. ``--in-memory``
+wall-clock second. With an output folder the samples stream to
+``results.csv``; the CSV writer keeps a copy of the rows only up to
+``MIRROR_BYTES`` (16 MiB, for the report), then drops it and
+``Result.samples`` reads the file back, so the growth after that should be ~0. ``--in-memory``
 runs without an output folder, where every sample is kept (the behaviour
 before issue 10), for comparison.
 """
