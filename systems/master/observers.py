@@ -182,7 +182,6 @@ class CsvWriter(Observer):
         return values.view(dtype).ravel()
 
     def on_finish(self, ok, message=""):
-        self._finished_ok = ok
         helper, self._helper = self._helper, None
         if self._lines is not None:
             self._lines.close()
@@ -192,6 +191,7 @@ class CsvWriter(Observer):
                 helper.close(ok)
         finally:
             self.stamp = file_stamp(self.path)
+        self._finished_ok = ok  # only once every row is on disk: the copy is then what the file holds
 
 
 def file_stamp(path: Path) -> tuple | None:

@@ -64,12 +64,27 @@ def test_the_writers_copy_is_the_file_read_back_to_the_bit(tmp_path, helper):
     assert csv.mirrored() is None  # handed over once
 
 
-def test_a_failed_run_hands_no_copy_over(tmp_path):
+def test_a_failed_run_hands_no_copy_over(tmp_path, monkeypatch):
     csv = CsvWriter(tmp_path / "results.csv")
     csv.on_start(["a"], 0.0, 0.1)
     csv.on_sample(0.0, [1.0])
     csv.on_finish(False)
     assert csv.mirrored() is None  # the caller reads what is on disk
+    # a run that ended well but whose last rows could not be written: no copy either
+    csv = CsvWriter(tmp_path / "results2.csv")
+    csv.on_start(["a"], 0.0, 0.1)
+    csv.on_sample(0.0, [1.0])
+
+    real_close = csv._helper.close
+
+    def full_disk(ok):
+        real_close(ok)  # the helper process ends as it would
+        raise OutputError("no space left on device")
+
+    monkeypatch.setattr(csv._helper, "close", full_disk)
+    with pytest.raises(OutputError):
+        csv.on_finish(True)
+    assert csv.mirrored() is None
 
 
 class _Counting:
