@@ -207,7 +207,7 @@ def _cmd_run(args) -> int:
     from rpo.systems.master.options import RunOptions
     from rpo.systems.master.run import simulate_system
     from rpo.systems.kernel_cache import cold_kernels, mark_warm, numba_cache_dir
-    from rpo.systems.kernel_warmup import warm_side_by_side
+    from rpo.systems.kernel_warmup import helper_groups, warm_side_by_side
     from rpo.systems.outputs import claim
 
     request = _again(args) if args.again is not None else _request(args)
@@ -224,14 +224,17 @@ def _cmd_run(args) -> int:
     stop_time, savers = _replay_and_images(structure, request.stop_time, args.save_images)
     fmus = [c.fmu for c in structure.components]
     if cold_kernels(fmus):  # numba is silent while it compiles: say why this run takes longer
-        _info(args, f"rpo: first run of this code here: numba compiles its kernels into {numba_cache_dir()}, "
-                    f"on both cores (about 20 s, once; `rpo build` does it ahead)")
-        t_warm = time.perf_counter()
-        failures = warm_side_by_side(fmus)
-        for line in failures:
-            _info(args, f"rpo: {line}; the run compiles what is missing")
-        if not failures:
-            _info(args, f"rpo: kernels compiled in {time.perf_counter() - t_warm:.1f} s")
+        both = bool(helper_groups(fmus))
+        _info(args, f"rpo: first run of this code here: numba compiles its kernels into {numba_cache_dir()}"
+                    + (", on both cores (about 20 s" if both else " (about 10-25 s more") +
+                    ", once; `rpo build` does it ahead)")
+        if both:
+            t_warm = time.perf_counter()
+            failures = warm_side_by_side(fmus)
+            for line in failures:
+                _info(args, f"rpo: {line}; the run compiles what is missing")
+            if not failures:
+                _info(args, f"rpo: kernels compiled in {time.perf_counter() - t_warm:.1f} s")
     _info(args, f"rpo: running {request.system} -> {out}/")
     t0 = time.perf_counter()
     options = RunOptions(stop_time=stop_time, output_interval=request.output_interval,

@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 from typing import Iterable
 
-__all__ = ["GROUPS", "warm_side_by_side"]
+__all__ = ["GROUPS", "helper_groups", "warm_side_by_side"]
 
 #: FMU file name -> the block this module warms for it
 BLOCKS = {"RpoCamera.fmu": "camera", "RpoDynamics.fmu": "dynamics", "RpoController.fmu": "controller"}
@@ -62,14 +62,37 @@ def _first_calls(block: str) -> None:
         raise ValueError(f"no kernels to warm for block {block!r}; known: camera, dynamics, controller")
 
 
-def warm_side_by_side(fmu_names: Iterable[str | Path], timeout: float = 900.0) -> list[str]:
-    """Compile the kernels of these FMUs' blocks in two processes at once; wait for both.
+def helper_groups(fmu_names: Iterable[str | Path]) -> list[list[str]]:
+    """The blocks each helper would warm for these FMUs: only cold ones, and only with work for both.
 
     Parameters
     ----------
     fmu_names : iterable of str or Path
-        The system's FMU files (only their names are read); FMUs without
-        kernels, or whose kernels are warm already, are left out.
+        The system's FMU files (only their names are read).
+
+    Returns
+    -------
+    list of list of str
+        Two groups of block names, or none: with one group (say only the
+        dynamics is cold) a helper would only add its own start-up, so the
+        run compiles as before.
+    """
+    from rpo.systems.kernel_cache import cold_kernels
+
+    wanted = {BLOCKS[Path(n).name] for n in fmu_names if Path(n).name in BLOCKS and cold_kernels([n])}
+    groups = [[b for b in group if b in wanted] for group in GROUPS]
+    groups = [g for g in groups if g]
+    return groups if len(groups) >= 2 else []
+
+
+def warm_side_by_side(fmu_names: Iterable[str | Path], timeout: float = 900.0) -> list[str]:
+    """Compile the cold kernels of these FMUs' blocks in two processes at once; wait for both.
+
+    Parameters
+    ----------
+    fmu_names : iterable of str or Path
+        The system's FMU files (only their names are read); what
+        :func:`helper_groups` gives is warmed, nothing when it gives nothing.
     timeout : float
         Longest wait for a helper [s]; one still running then is stopped.
 
@@ -79,15 +102,9 @@ def warm_side_by_side(fmu_names: Iterable[str | Path], timeout: float = 900.0) -
         One line per helper that failed (empty when both finished); the
         caller's run compiles what they left.
     """
-    from rpo.systems.kernel_cache import cold_kernels
-
-    wanted = {BLOCKS[Path(n).name] for n in fmu_names if Path(n).name in BLOCKS and cold_kernels([n])}
-    helpers = []
-    for group in GROUPS:
-        blocks = [b for b in group if b in wanted]
-        if blocks:
-            helpers.append((blocks, subprocess.Popen([sys.executable, "-m", "rpo.systems.kernel_warmup", *blocks],
-                                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)))
+    helpers = [(blocks, subprocess.Popen([sys.executable, "-m", "rpo.systems.kernel_warmup", *blocks],
+                                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
+               for blocks in helper_groups(fmu_names)]
     failures = []
     deadline = time.monotonic() + timeout
     for blocks, proc in helpers:

@@ -93,11 +93,13 @@ def test_the_cold_kernels_compile_in_two_processes_and_a_failure_is_named(marker
     assert _FakeHelper.started == [["camera"], ["dynamics", "controller"]]
     assert failures == ["compiling the dynamics, controller kernels failed (exit 1): ValueError: boom"]
     _FakeHelper.started = []
-    kernel_cache.mark_warm(["RpoCamera.fmu", "RpoController.fmu"])
+    kernel_cache.mark_warm(["RpoController.fmu"])
     assert kernel_warmup.warm_side_by_side(MAIN_JOB) == []
-    assert _FakeHelper.started == [["dynamics"]]  # only what is still cold
-    kernel_cache.mark_warm(MAIN_JOB)
+    assert _FakeHelper.started == [["camera"], ["dynamics"]]  # only what is still cold
+    kernel_cache.mark_warm(["RpoCamera.fmu"])
     _FakeHelper.started = []
+    # the dynamics alone: a helper would only add its start-up, the run compiles it
+    assert kernel_warmup.helper_groups(MAIN_JOB) == []
     assert kernel_warmup.warm_side_by_side(MAIN_JOB) == [] and _FakeHelper.started == []
 
 
