@@ -211,6 +211,7 @@ def _cmd_run(args) -> int:
     from rpo.systems.outputs import claim
 
     request = _again(args) if args.again is not None else _request(args)
+    t_load = time.time()
     structure = load_system(request.system_file, fmu_dir=request.fmu_dir)  # builds missing or stale FMUs
     for item in request.set:
         _apply_set(structure, item)
@@ -223,7 +224,10 @@ def _cmd_run(args) -> int:
     watchers = report.observers(structure) if report else []
     stop_time, savers = _replay_and_images(structure, request.stop_time, args.save_images)
     fmus = [c.fmu for c in structure.components]
-    if cold_kernels(fmus):  # numba is silent while it compiles: say why this run takes longer
+    # Building an FMU instantiates its block, which compiles its kernels into the same cache (a fresh
+    # install's first run: the helpers then found every kernel compiled, 1.4-2.3 s for nothing)
+    built_now = any(Path(f).is_file() and Path(f).stat().st_mtime >= t_load for f in fmus)
+    if cold_kernels(fmus) and not built_now:  # numba is silent while it compiles: say why this run takes longer
         both = bool(helper_groups(fmus))
         _info(args, f"rpo: first run of this code here: numba compiles its kernels into {numba_cache_dir()}"
                     + (", on both cores (about 20 s" if both else " (about 10-25 s more") +
