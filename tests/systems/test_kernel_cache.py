@@ -109,3 +109,26 @@ def test_the_helpers_first_calls_run_each_block_and_refuse_an_unknown_one():
         kernel_warmup._first_calls(block)
     with pytest.raises(ValueError, match="no kernels to warm for block 'estimator'"):
         kernel_warmup._first_calls("estimator")
+
+
+@pytest.mark.fmu
+def test_a_run_right_after_an_fmu_build_does_not_say_it_compiles(markers, shipped, tmp_path, capsys, monkeypatch):
+    # building an FMU instantiates its block, which compiles the kernels: the run then loads them
+    import os
+
+    from rpo.systems import api
+
+    shipped("free_drift")
+    real = api.load_system
+
+    def building(*args, **kwargs):
+        structure = real(*args, **kwargs)
+        for component in structure.components:
+            os.utime(component.fmu)  # written now, as a build writes them
+        return structure
+
+    monkeypatch.setattr(api, "load_system", building)
+    helpers = []
+    monkeypatch.setattr(kernel_warmup, "warm_side_by_side", lambda fmus: helpers.append(fmus) or [])
+    assert cli.main(["run", "free_drift", "--stop-time", "1", "--no-progress", "--out", str(tmp_path / "a")]) == 0
+    assert "first run" not in capsys.readouterr().err and helpers == []
