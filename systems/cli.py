@@ -226,7 +226,8 @@ def _cmd_run(args) -> int:
     fmus = [c.fmu for c in structure.components]
     # Building an FMU instantiates its block, which compiles its kernels into the same cache (a fresh
     # install's first run: the helpers then found every kernel compiled, 1.4-2.3 s for nothing)
-    built_now = any(Path(f).is_file() and Path(f).stat().st_mtime >= t_load for f in fmus)
+    # (file times come from a coarse clock, milliseconds behind time.time(): a second of margin)
+    built_now = any(Path(f).is_file() and Path(f).stat().st_mtime >= t_load - 1.0 for f in fmus)
     if cold_kernels(fmus) and not built_now:  # numba is silent while it compiles: say why this run takes longer
         both = bool(helper_groups(fmus))
         _info(args, f"rpo: first run of this code here: numba compiles its kernels into {numba_cache_dir()}"
