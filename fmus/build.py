@@ -113,10 +113,23 @@ def ensure_built(fmus: Iterable[Path], out_dir: Path | None = None) -> list[Path
         The FMUs built (empty when everything was up to date).
     """
     folder = fmu_dir(out_dir).resolve()
+    return build_all(folder) if stale_fmus(fmus, folder) else []
+
+
+def stale_fmus(fmus: Iterable[Path], out_dir: Path | None = None) -> list[Path]:
+    """The project's FMUs among ``fmus`` (those inside ``out_dir``) that are missing or older than the code.
+
+    Parameters
+    ----------
+    fmus : iterable of Path
+        The ``.fmu`` files a system names.
+    out_dir : Path, optional
+        The project's FMU folder (default :func:`~rpo.fmus.locations.fmu_dir`).
+    """
+    folder = fmu_dir(out_dir).resolve()
     newest = source_mtime()
-    stale = [f for f in fmus if Path(f).parent.resolve() == folder
-             and (not Path(f).is_file() or Path(f).stat().st_mtime < newest)]
-    return build_all(folder) if stale else []
+    return [Path(f) for f in fmus if Path(f).parent.resolve() == folder
+            and (not Path(f).is_file() or Path(f).stat().st_mtime < newest)]
 
 
 def source_mtime() -> float:

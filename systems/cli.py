@@ -202,7 +202,8 @@ def _cmd_export(args) -> int:
 # -- run -----------------------------------------------------------------------
 def _cmd_run(args) -> int:
     from rpo.systems import provenance
-    from rpo.systems.api import _apply, _replay_and_images, load_system
+    from rpo.fmus.build import stale_fmus
+    from rpo.systems.api import _apply, _fmu_dir, _replay_and_images, load_system
     from rpo.systems.api import scenario_report as report_for
     from rpo.systems.master.options import RunOptions
     from rpo.systems.master.run import simulate_system
@@ -211,7 +212,11 @@ def _cmd_run(args) -> int:
     from rpo.systems.outputs import claim
 
     request = _again(args) if args.again is not None else _request(args)
-    t_load = time.time()
+    stale = stale_fmus([c.fmu for c in load_system(request.system_file, fmu_dir=request.fmu_dir, build=False)
+                        .components], _fmu_dir(request.fmu_dir))
+    if stale:  # a build instantiates every block, which compiles their numba kernels: silent otherwise
+        _info(args, f"rpo: building the FMUs ({', '.join(f.name for f in stale)} missing or older than the code; "
+                    f"a few seconds, 30-50 s with an empty kernel cache)")
     structure = load_system(request.system_file, fmu_dir=request.fmu_dir)  # builds missing or stale FMUs
     for item in request.set:
         _apply_set(structure, item)
@@ -224,11 +229,9 @@ def _cmd_run(args) -> int:
     watchers = report.observers(structure) if report else []
     stop_time, savers = _replay_and_images(structure, request.stop_time, args.save_images)
     fmus = [c.fmu for c in structure.components]
-    # Building an FMU instantiates its block, which compiles its kernels into the same cache (a fresh
-    # install's first run: the helpers then found every kernel compiled, 1.4-2.3 s for nothing)
-    # (file times come from a coarse clock, milliseconds behind time.time(): a second of margin)
-    built_now = any(Path(f).is_file() and Path(f).stat().st_mtime >= t_load - 1.0 for f in fmus)
-    if cold_kernels(fmus) and not built_now:  # numba is silent while it compiles: say why this run takes longer
+    # The build instantiated every block, which compiled their kernels into the same cache (a fresh
+    # install's first run: helpers then found every kernel compiled, 1.4-2.3 s for nothing)
+    if cold_kernels(fmus) and not stale:  # numba is silent while it compiles: say why this run takes longer
         both = bool(helper_groups(fmus))
         _info(args, f"rpo: first run of this code here: numba compiles its kernels into {numba_cache_dir()}"
                     + (", on both cores (about 20 s" if both else " (about 10-25 s more") +

@@ -112,23 +112,16 @@ def test_the_helpers_first_calls_run_each_block_and_refuse_an_unknown_one():
 
 
 @pytest.mark.fmu
-def test_a_run_right_after_an_fmu_build_does_not_say_it_compiles(markers, shipped, tmp_path, capsys, monkeypatch):
+def test_a_run_that_builds_its_fmus_says_so_and_not_that_it_compiles(markers, shipped, tmp_path, capsys, monkeypatch):
     # building an FMU instantiates its block, which compiles the kernels: the run then loads them
-    import os
+    from rpo.fmus import build
 
-    from rpo.systems import api
-
-    shipped("free_drift")
-    real = api.load_system
-
-    def building(*args, **kwargs):
-        structure = real(*args, **kwargs)
-        for component in structure.components:
-            os.utime(component.fmu)  # written now, as a build writes them
-        return structure
-
-    monkeypatch.setattr(api, "load_system", building)
+    structure = shipped("free_drift")
+    monkeypatch.setattr(build, "stale_fmus", lambda fmus, out_dir=None: [Path(f) for f in fmus])
+    monkeypatch.setattr(build, "build_all", lambda *a, **k: [])  # the FMUs are built already: no 30 s here
     helpers = []
     monkeypatch.setattr(kernel_warmup, "warm_side_by_side", lambda fmus: helpers.append(fmus) or [])
     assert cli.main(["run", "free_drift", "--stop-time", "1", "--no-progress", "--out", str(tmp_path / "a")]) == 0
-    assert "first run" not in capsys.readouterr().err and helpers == []
+    err = capsys.readouterr().err
+    assert f"rpo: building the FMUs ({structure.components[0].fmu.name} missing or older than the code" in err
+    assert "first run" not in err and helpers == []
