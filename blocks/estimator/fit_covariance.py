@@ -4,7 +4,7 @@ At the converged pose each pair (measured point ``x_i`` in {T}, model point
 ``y_i`` with normal ``n_i``) has the residual ``(x_i - y_i) . n_i``; a small
 rotation ``w`` and shift ``t`` of the points change it by ``A_i [w; t]`` with
 ``A_i = [(x_i x n_i)^T, n_i^T]`` (the rows ICP's own step solves,
-:func:`rpo.blocks.estimator.icp._plane_step`). With independent residuals of
+:func:`rpo.blocks.estimator.icp.plane_rows`). With independent residuals of
 variance ``s^2`` the fit's covariance is ``s^2 (A^T A)^-1`` (the Gauss-Newton
 Hessian); its rotation block is the attitude covariance in {T}, the frame of
 the attitude filter's error state.
@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rpo.blocks.estimator.icp import IcpConfig
+from rpo.blocks.estimator.icp import IcpConfig, plane_rows
 from rpo.blocks.estimator.nearest import NearestPoints
 from rpo.blocks.frames import dcm
 
@@ -76,7 +76,7 @@ def fit_attitude_covariance(points_C: np.ndarray, q_TC: np.ndarray, r_CT_C: np.n
     if np.count_nonzero(keep) < 6:
         return None
     x, y, n = x[keep], model_points_T[j[keep]], model_normals_T[j[keep]]
-    A = np.hstack((np.cross(x, n), n))
+    A = plane_rows(x, n)  # the rows ICP's own step solves
     s2 = float(np.mean(np.einsum("ij,ij->i", x - y, n) ** 2))
     lam, V = np.linalg.eigh(A.T @ A)
     lam = np.maximum(lam, _CONDITION * lam[-1])

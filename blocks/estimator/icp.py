@@ -198,9 +198,7 @@ def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray, point_weight: float
     ``least_squares(loss="cauchy")`` solves the same problem, at ~1 ms of call
     overhead per iteration.
     """
-    A = np.empty((len(x), 6))
-    _cross_into(x, n, A[:, :3])
-    A[:, 3:] = n
+    A = plane_rows(x, n)
     e = x - y
     b = -np.einsum("ij,ij->i", e, n)
     w = _cauchy_weights(b, robust_k)
@@ -221,6 +219,20 @@ def _plane_step(x: np.ndarray, y: np.ndarray, n: np.ndarray, point_weight: float
         g = g + point_weight * np.concatenate((-_cross_into(x, e, np.empty(x.shape)).sum(axis=0), -e.sum(axis=0)))
     sol, *_ = np.linalg.lstsq(H, g, rcond=1e-10)
     return sol[:3], sol[3:]
+
+
+def plane_rows(x: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Rows ``A_i = [(x_i x n_i)^T, n_i^T]`` of the linearised point-to-plane residuals, (k, 6).
+
+    A small rotation ``w`` and shift ``t`` of the points ``x`` change the
+    residual ``(x_i - y_i) . n_i`` by ``A_i [w; t]``: the rows ICP's step
+    solves and the fit covariance's Hessian ``A^T A`` sums
+    (:mod:`rpo.blocks.estimator.fit_covariance`).
+    """
+    A = np.empty((len(x), 6))
+    _cross_into(x, n, A[:, :3])
+    A[:, 3:] = n
+    return A
 
 
 def _cross_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
