@@ -165,7 +165,7 @@ def _warm_kernels(fmu_dir: Path | None) -> None:
     """Fill the kernel cache with a 10 s main job when it is cold (issue 13.6): the first run is then fast."""
     from rpo.systems.api import load_system, run
     from rpo.systems.kernel_cache import cold_kernels, numba_cache_dir
-    from rpo.systems.kernel_warmup import warm_side_by_side
+    from rpo.systems.kernel_warmup import helper_groups, warm_side_by_side
 
     system = DEFAULT_SYSTEMS[0]
     fmus = [c.fmu for c in load_system(system, fmu_dir=fmu_dir, build=False).components]
@@ -175,7 +175,7 @@ def _warm_kernels(fmu_dir: Path | None) -> None:
     print(f"compiling the numba kernels into {numba_cache_dir()} on both cores, then a 10 s {system} run "
           f"(about half a minute, once)...", flush=True)
     t0 = time.perf_counter()
-    for line in warm_side_by_side(fmus):
+    for line in warm_side_by_side(helper_groups(fmus)):
         print(f"rpo: {line}; the 10 s run compiles what is missing", file=sys.stderr)
     run(system, stop_time=10.0, report=False, fmu_dir=fmu_dir)  # marks them warm when it finishes
     print(f"kernels compiled in {time.perf_counter() - t0:.1f} s")
@@ -200,24 +200,46 @@ def _cmd_export(args) -> int:
 
 
 # -- run -----------------------------------------------------------------------
+def _compile_cold_kernels(args, fmus: list) -> None:
+    """Say that numba compiles first (it is silent), and do it on both cores when two helpers have work."""
+    from rpo.systems.kernel_cache import cold_kernels, numba_cache_dir
+    from rpo.systems.kernel_warmup import helper_groups, warm_side_by_side
+
+    if not cold_kernels(fmus):
+        return
+    groups = helper_groups(fmus)
+    _info(args, f"rpo: first run of this code here: numba compiles its kernels into {numba_cache_dir()}"
+                + (", on both cores (about 20 s" if groups else " (about 10-25 s more") +
+                ", once; `rpo build` does it ahead)")
+    if not groups:
+        return
+    t_warm = time.perf_counter()
+    failures = warm_side_by_side(groups)
+    for line in failures:
+        _info(args, f"rpo: {line}; the run compiles what is missing")
+    if not failures:
+        _info(args, f"rpo: kernels compiled in {time.perf_counter() - t_warm:.1f} s")
+
+
 def _cmd_run(args) -> int:
     from rpo.systems import provenance
-    from rpo.fmus.build import stale_fmus
-    from rpo.systems.api import _apply, _fmu_dir, _replay_and_images, load_system
+    from rpo.fmus.build import build_all, stale_fmus
+    from rpo.fmus.locations import fmu_dir
+    from rpo.systems.api import _apply, _replay_and_images, load_system
     from rpo.systems.api import scenario_report as report_for
     from rpo.systems.master.options import RunOptions
     from rpo.systems.master.run import simulate_system
-    from rpo.systems.kernel_cache import cold_kernels, mark_warm, numba_cache_dir
-    from rpo.systems.kernel_warmup import helper_groups, warm_side_by_side
+    from rpo.systems.kernel_cache import mark_warm
     from rpo.systems.outputs import claim
 
     request = _again(args) if args.again is not None else _request(args)
-    stale = stale_fmus([c.fmu for c in load_system(request.system_file, fmu_dir=request.fmu_dir, build=False)
-                        .components], _fmu_dir(request.fmu_dir))
+    structure = load_system(request.system_file, fmu_dir=request.fmu_dir, build=False)
+    folder = fmu_dir(request.fmu_dir)
+    stale = stale_fmus([c.fmu for c in structure.components], folder)
     if stale:  # a build instantiates every block, which compiles their numba kernels: silent otherwise
         _info(args, f"rpo: building the FMUs ({', '.join(f.name for f in stale)} missing or older than the code; "
                     f"a few seconds, 30-50 s with an empty kernel cache)")
-    structure = load_system(request.system_file, fmu_dir=request.fmu_dir)  # builds missing or stale FMUs
+        build_all(folder)  # what load_system(build=True) does when one is stale
     for item in request.set:
         _apply_set(structure, item)
     _apply(structure, request.set_values)  # a run.json written by rpo.run(set=...)
@@ -231,18 +253,8 @@ def _cmd_run(args) -> int:
     fmus = [c.fmu for c in structure.components]
     # The build instantiated every block, which compiled their kernels into the same cache (a fresh
     # install's first run: helpers then found every kernel compiled, 1.4-2.3 s for nothing)
-    if cold_kernels(fmus) and not stale:  # numba is silent while it compiles: say why this run takes longer
-        both = bool(helper_groups(fmus))
-        _info(args, f"rpo: first run of this code here: numba compiles its kernels into {numba_cache_dir()}"
-                    + (", on both cores (about 20 s" if both else " (about 10-25 s more") +
-                    ", once; `rpo build` does it ahead)")
-        if both:
-            t_warm = time.perf_counter()
-            failures = warm_side_by_side(fmus)
-            for line in failures:
-                _info(args, f"rpo: {line}; the run compiles what is missing")
-            if not failures:
-                _info(args, f"rpo: kernels compiled in {time.perf_counter() - t_warm:.1f} s")
+    if not stale:
+        _compile_cold_kernels(args, fmus)
     _info(args, f"rpo: running {request.system} -> {out}/")
     t0 = time.perf_counter()
     options = RunOptions(stop_time=stop_time, output_interval=request.output_interval,

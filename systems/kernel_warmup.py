@@ -85,26 +85,25 @@ def helper_groups(fmu_names: Iterable[str | Path]) -> list[list[str]]:
     return groups if len(groups) >= 2 else []
 
 
-def warm_side_by_side(fmu_names: Iterable[str | Path], timeout: float = 900.0) -> list[str]:
-    """Compile the cold kernels of these FMUs' blocks in two processes at once; wait for both.
+def warm_side_by_side(groups: list[list[str]], timeout: float = 900.0) -> list[str]:
+    """Compile the kernels of these groups of blocks in one process each, all at once; wait for them.
 
     Parameters
     ----------
-    fmu_names : iterable of str or Path
-        The system's FMU files (only their names are read); what
-        :func:`helper_groups` gives is warmed, nothing when it gives nothing.
+    groups : list of list of str
+        Block names per helper, as :func:`helper_groups` gives them (none: nothing to do).
     timeout : float
         Longest wait for a helper [s]; one still running then is stopped.
 
     Returns
     -------
     list of str
-        One line per helper that failed (empty when both finished); the
-        caller's run compiles what they left.
+        One line per helper that failed (empty when every one finished);
+        the caller's run compiles what they left.
     """
     helpers = [(blocks, subprocess.Popen([sys.executable, "-m", "rpo.systems.kernel_warmup", *blocks],
                                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
-               for blocks in helper_groups(fmu_names)]
+               for blocks in groups]
     failures = []
     deadline = time.monotonic() + timeout
     for blocks, proc in helpers:

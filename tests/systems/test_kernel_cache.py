@@ -63,9 +63,9 @@ def test_build_warms_the_kernels_once(markers, monkeypatch, capsys):
         kernel_cache.mark_warm(MAIN_JOB)
 
     monkeypatch.setattr("rpo.systems.api.run", fake_run)
-    monkeypatch.setattr(kernel_warmup, "warm_side_by_side", lambda fmus: runs.append(("both cores", len(fmus))) or [])
+    monkeypatch.setattr(kernel_warmup, "warm_side_by_side", lambda groups: runs.append(("both cores", groups)) or [])
     cli._warm_kernels(None)
-    assert runs == [("both cores", 4), ("proximity", {"stop_time": 10.0, "report": False, "fmu_dir": None})]
+    assert runs == [("both cores", [["camera"], ["dynamics", "controller"]]), ("proximity", {"stop_time": 10.0, "report": False, "fmu_dir": None})]
     assert "compiling the numba kernels into" in capsys.readouterr().out
     cli._warm_kernels(None)
     assert len(runs) == 2 and "already compiled" in capsys.readouterr().out  # neither again
@@ -88,19 +88,19 @@ class _FakeHelper:
 def test_the_cold_kernels_compile_in_two_processes_and_a_failure_is_named(markers, monkeypatch):
     _FakeHelper.started = []
     monkeypatch.setattr(kernel_warmup.subprocess, "Popen", _FakeHelper)
-    failures = kernel_warmup.warm_side_by_side(MAIN_JOB)
+    failures = kernel_warmup.warm_side_by_side(kernel_warmup.helper_groups(MAIN_JOB))
     # the camera alone, the dynamics and the controller together; the estimator has no kernels
     assert _FakeHelper.started == [["camera"], ["dynamics", "controller"]]
     assert failures == ["compiling the dynamics, controller kernels failed (exit 1): ValueError: boom"]
     _FakeHelper.started = []
     kernel_cache.mark_warm(["RpoController.fmu"])
-    assert kernel_warmup.warm_side_by_side(MAIN_JOB) == []
+    assert kernel_warmup.warm_side_by_side(kernel_warmup.helper_groups(MAIN_JOB)) == []
     assert _FakeHelper.started == [["camera"], ["dynamics"]]  # only what is still cold
     kernel_cache.mark_warm(["RpoCamera.fmu"])
     _FakeHelper.started = []
     # the dynamics alone: a helper would only add its start-up, the run compiles it
     assert kernel_warmup.helper_groups(MAIN_JOB) == []
-    assert kernel_warmup.warm_side_by_side(MAIN_JOB) == [] and _FakeHelper.started == []
+    assert kernel_warmup.warm_side_by_side([]) == [] and _FakeHelper.started == []
 
 
 def test_the_helpers_first_calls_run_each_block_and_refuse_an_unknown_one():
@@ -120,8 +120,14 @@ def test_a_run_that_builds_its_fmus_says_so_and_not_that_it_compiles(markers, sh
     monkeypatch.setattr(build, "stale_fmus", lambda fmus, out_dir=None: [Path(f) for f in fmus])
     monkeypatch.setattr(build, "build_all", lambda *a, **k: [])  # the FMUs are built already: no 30 s here
     helpers = []
-    monkeypatch.setattr(kernel_warmup, "warm_side_by_side", lambda fmus: helpers.append(fmus) or [])
+    monkeypatch.setattr(kernel_warmup, "warm_side_by_side", lambda groups: helpers.append(groups) or [])
     assert cli.main(["run", "free_drift", "--stop-time", "1", "--no-progress", "--out", str(tmp_path / "a")]) == 0
     err = capsys.readouterr().err
     assert f"rpo: building the FMUs ({structure.components[0].fmu.name} missing or older than the code" in err
     assert "first run" not in err and helpers == []
+
+
+def test_the_helpers_know_every_fmu_with_kernels():
+    # two tables name the FMUs with kernels: the markers' (kernel_cache) and the helpers' (kernel_warmup)
+    assert set(kernel_warmup.BLOCKS) == set(kernel_cache.KERNELS)
+    assert sorted(b for group in kernel_warmup.GROUPS for b in group) == sorted(kernel_warmup.BLOCKS.values())
