@@ -165,18 +165,16 @@ def _warm_kernels(fmu_dir: Path | None) -> None:
     """Fill the kernel cache with a 10 s main job when it is cold (issue 13.6): the first run is then fast."""
     from rpo.systems.api import load_system, run
     from rpo.systems.kernel_cache import cold_kernels, numba_cache_dir
-    from rpo.systems.kernel_warmup import helper_groups, warm_side_by_side
 
     system = DEFAULT_SYSTEMS[0]
     fmus = [c.fmu for c in load_system(system, fmu_dir=fmu_dir, build=False).components]
     if not cold_kernels(fmus):
         print(f"kernels already compiled in {numba_cache_dir()}")
         return
-    print(f"compiling the numba kernels into {numba_cache_dir()} on both cores, then a 10 s {system} run "
-          f"(about half a minute, once)...", flush=True)
+    # no helpers here (rpo.systems.kernel_warmup): building the FMUs just now instantiated every block,
+    # which compiled their kernels; the run compiles what is left and marks them warm
+    print(f"compiling the numba kernels into {numba_cache_dir()} (a 10 s {system} run, once)...", flush=True)
     t0 = time.perf_counter()
-    for line in warm_side_by_side(helper_groups(fmus)):
-        print(f"rpo: {line}; the 10 s run compiles what is missing", file=sys.stderr)
     run(system, stop_time=10.0, report=False, fmu_dir=fmu_dir)  # marks them warm when it finishes
     print(f"kernels compiled in {time.perf_counter() - t0:.1f} s")
 

@@ -63,12 +63,11 @@ def test_build_warms_the_kernels_once(markers, monkeypatch, capsys):
         kernel_cache.mark_warm(MAIN_JOB)
 
     monkeypatch.setattr("rpo.systems.api.run", fake_run)
-    monkeypatch.setattr(kernel_warmup, "warm_side_by_side", lambda groups: runs.append(("both cores", groups)) or [])
     cli._warm_kernels(None)
-    assert runs == [("both cores", [["camera"], ["dynamics", "controller"]]), ("proximity", {"stop_time": 10.0, "report": False, "fmu_dir": None})]
+    assert runs == [("proximity", {"stop_time": 10.0, "report": False, "fmu_dir": None})]
     assert "compiling the numba kernels into" in capsys.readouterr().out
     cli._warm_kernels(None)
-    assert len(runs) == 2 and "already compiled" in capsys.readouterr().out  # neither again
+    assert len(runs) == 1 and "already compiled" in capsys.readouterr().out
 
 
 class _FakeHelper:
