@@ -141,7 +141,7 @@ class CsvWriter(Observer):
         self._names = ["time", *columns]
         self._mirror, self._finished_ok = bytearray(), False
         self._lines = LineWriter(self.path)
-        self._lines.write(",".join(f'"{c}"' for c in ["time", *columns]) + "\n", "the header")
+        self._lines.write(",".join(f'"{c}"' for c in self._names) + "\n", "the header")
         self._text = RowText(len(columns) + 1)
         if self._helper_wanted:
             try:
