@@ -18,6 +18,7 @@ silhouette term would see) and perpendicular to it.
     .venv/bin/python bench/bench_far_range.py                 # 18.7, 25 and 35 m, 16 poses each
     .venv/bin/python bench/bench_far_range.py --ranges 35 --poses 32
     .venv/bin/python bench/bench_far_range.py --poses 48 --set icp_robust_k=0   # plain least squares
+    .venv/bin/python bench/bench_far_range.py --ranges 35 --samples 1 2 3        # area-integrated pixels
 """
 
 from __future__ import annotations
@@ -50,16 +51,17 @@ def _error_deg(q_est: np.ndarray, q_true: np.ndarray) -> np.ndarray:
     return np.degrees((Rotation.from_quat(q_true).inv() * Rotation.from_quat(q_est)).as_rotvec())
 
 
-def at_range(z: float, n: int, seed: int, params: dict | None = None) -> dict[str, np.ndarray]:
+def at_range(z: float, n: int, seed: int, params: dict | None = None, samples: int = 0) -> dict[str, np.ndarray]:
     """Attitude errors [deg] of the three point sets over ``n`` poses at range ``z`` [m].
 
-    ``params``: more estimator parameters (``--set``), e.g. ``{"stereo_window": 13}``.
+    ``params``: more estimator parameters (``--set``), e.g. ``{"stereo_window": 13}``;
+    ``samples``: the renderer's sub-samples per pixel side (``--samples``; 0 by range, as the camera).
     """
     from rpo.blocks.estimator.block import VisionEstimatorBlock
     from rpo.blocks.estimator.stereo import reproject
     from rpo.renderer.render import Renderer
 
-    ren = Renderer()
+    ren = Renderer(samples=samples)
     rig, r = ren.rig, z * BORESIGHT_C
     pipe = VisionEstimatorBlock({"r_CT_C0": list(r), "q_TC0": [0.0, 0.0, 0.0, 1.0], **(params or {})}).pipeline
     window = np.ones((pipe.stereo.window, pipe.stereo.window), np.uint8)
@@ -95,14 +97,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ranges", type=float, nargs="+", default=[18.7, 25.0, 35.0], help="ranges [m]")
     p.add_argument("--poses", type=int, default=16, help="random poses per range")
     p.add_argument("--seed", type=int, default=5)
+    p.add_argument("--samples", type=int, nargs="+", default=[0],
+                   help="the renderer's sub-samples per pixel side (0: by range, the camera's default); "
+                        "several: each in turn on the same poses")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="an estimator parameter, e.g. --set icp_robust_k=0 --set stereo_window=13")
     args = p.parse_args(argv)
     params = {k: float(v) if "." in v or "e" in v else int(v) for k, v in (a.split("=", 1) for a in args.set)}
     print(f"ICP attitude error from the true pose [deg]: median / mean / RMS / max (failed fits); {params or 'defaults'}")
-    for z in args.ranges:
-        e = at_range(z, args.poses, args.seed, params)
-        print(f"{z:5.1f} m")
+    for z, samples in ((z, s) for z in args.ranges for s in args.samples):
+        e = at_range(z, args.poses, args.seed, params, samples)
+        print(f"{z:5.1f} m, {samples} sample(s) per pixel side")
         for name in ("stereo", "true disparity", "stereo, window edges out"):
             x = e[name]
             print(f"  {name:26s} {np.nanmedian(x):5.2f} / {np.nanmean(x):5.2f} / {np.sqrt(np.nanmean(x * x)):5.2f}"

@@ -101,6 +101,20 @@ def _against(renderer, rev: str, n: int) -> None:
           f"{1e3 * best['this tree']:.1f} ms")
 
 
+def _area(target, n: int) -> None:
+    """ms per pair with area-integrated pixels (``samples``) against one sample, at 18 m and 35 m."""
+    from rpo.renderer.render import Renderer
+
+    for r in (POSE[0], np.array([0.0, -35.0, 0.0])):
+        ms = {}
+        for samples in (1, 3):
+            ren = Renderer(target=target, samples=samples)
+            ren.render(r, *POSE[1:], frame=0)
+            ms[samples] = _median_ms(lambda i, ren=ren: ren.render(r, *POSE[1:], frame=i), n)
+        print(f"area pixels at {np.linalg.norm(r):4.1f} m     : 1 sample {ms[1]:6.1f} ms/pair, 3 x 3 {ms[3]:6.1f} "
+              f"ms/pair ({ms[3] / ms[1]:.1f}x)")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=21, help="repetitions (median)")
@@ -129,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"embree rays in bbox + shadow: {ms_rays:6.1f} ms/pair")
     print(f"ratio rays / raster         : {ms_rays / min(ms_raster, ms_raster2):.2f}")
     _stages(raster, n)
+    _area(raster.target, n)
 
     text = encode_image(first.left)
     ms_enc = _median_ms(lambda i: encode_image(first.left), n)

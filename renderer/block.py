@@ -76,6 +76,8 @@ SPEC = BlockSpec(
         Param("exposure_min", "1", 1, 0.05, "lowest auto-exposure", positive=True),
         Param("exposure_max", "1", 1, 50.0, "highest auto-exposure", positive=True),
         Param("ae_max_step", "1", 1, 4.0, "largest exposure ratio between successive pictures", lower=1.0),
+        Param("samples", "1", 1, 0, "sub-samples per pixel side, averaged as a sensor pixel integrates light; "
+              "0: by range (1 up to 25 m, 3 beyond)", kind="integer", lower=0, upper=8),
         Param("seed", "1", 1, 0, "read-noise seed (frame k uses stream (seed, k))", kind="integer", lower=0),
         Param("target", "1", 1, "", "target mesh file (OBJ/STL/GLB/PLY) in {T}; '' = default satellite",
               kind="string"),
@@ -103,7 +105,8 @@ class CameraBlock(Block):
         super().__init__(params)
         p = self.params
         self.rig = StereoRig(p["width"], p["height"], p["hfov_deg"], p["baseline"])
-        self.renderer = Renderer(target_from_spec(p["target"], p["target_scale"]), self.rig, _sensor(p))
+        self.renderer = Renderer(target_from_spec(p["target"], p["target_scale"]), self.rig, _sensor(p),
+                                 samples=p["samples"])
         if p["image_codec"] not in CODECS:
             raise ParameterError(f"camera: image_codec must be one of {CODECS}, got {p['image_codec']!r}")
         self.codec = p["image_codec"]

@@ -115,3 +115,44 @@ class RasterBackend:
         self.k.gbuffer(self._view.q, self._view.f, R_Tcam, o_T, self._intr, self._shadow.q, self.L_T, self._s_par,
                        depth, fbuf, lit)
         return depth, fbuf, lit
+
+    def view_area(self, R_camT: np.ndarray, t_cam: np.ndarray, s: int):
+        """G-buffer of the target's pixels sampled ``s`` x ``s`` times each (the sensor integrates its pixels).
+
+        Only the box of image pixels the target can touch is sampled: its cost follows
+        the target's area in the image, which falls as 1 / range^2, not the image's.
+
+        Returns
+        -------
+        rect : (4,) int64 ndarray
+            Image rows ``r0:r1`` and columns ``c0:c1`` covered (all zero when the target
+            is out of view).
+        depth, fbuf, lit : (s (r1 - r0), s (c1 - c0)) ndarrays
+            As :meth:`view`, at the sub-samples: image pixel ``[r, c]`` holds sub-samples
+            ``[s (r - r0) + i, s (c - c0) + j]`` at ``(c - 1/2 + (j + 1/2) / s, r - 1/2 + (i + 1/2) / s)``.
+        intr : (4,) ndarray
+            ``(fx, fy, cx, cy)`` of the sub-sample grid, for the shader.
+        """
+        rig = self.rig
+        p = self.target.vertices @ R_camT.T + t_cam
+        z = p[:, 2]
+        zs = np.where(z > Z_NEAR, z, 1.0)
+        sx, sy = rig.fx * p[:, 0] / zs + rig.cx, rig.fy * p[:, 1] / zs + rig.cy
+        ok = (z > Z_NEAR)[self.target.faces].all(axis=1)
+        used = self.target.faces[ok]
+        # a face covers part of a pixel up to half a pixel beyond the centres it reaches
+        rect = _rect(np.concatenate([sx[used].ravel() - 0.5, sx[used].ravel() + 0.5]),
+                     np.concatenate([sy[used].ravel() - 0.5, sy[used].ravel() + 0.5]), (rig.height, rig.width))
+        r0, r1, c0, c1 = (int(v) for v in rect)
+        shape = (s * (r1 - r0), s * (c1 - c0))
+        intr = np.array([s * rig.fx, s * rig.fy, s * (rig.cx - c0 + 0.5) - 0.5, s * (rig.cy - r0 + 0.5) - 0.5])
+        buffer = _ZBuffer(shape, shadow=False)  # fresh: its size follows the target
+        if shape[0] and shape[1]:
+            buffer.draw(self.rk, intr[0] * p[:, 0] / zs + intr[2], intr[1] * p[:, 1] / zs + intr[3], 1.0 / zs, ok,
+                        self.target.faces)
+        depth, fbuf, lit = np.empty(shape), np.empty(shape, np.int32), np.empty(shape, np.float32)
+        R_Tcam = np.ascontiguousarray(R_camT.T)
+        if shape[0] and shape[1]:
+            self.k.gbuffer(buffer.q, buffer.f, R_Tcam, -R_Tcam @ t_cam, intr, self._shadow.q, self.L_T, self._s_par,
+                           depth, fbuf, lit)
+        return rect, depth, fbuf, lit, intr

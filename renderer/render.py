@@ -71,6 +71,25 @@ def camera_pose(rig: StereoRig, r_CT_C: np.ndarray, q_TC: np.ndarray, cam: int) 
     return R, D_KC @ np.asarray(r_CT_C, dtype=float) - centre_K
 
 
+#: ``samples = 0`` (by range): sub-samples per pixel side beyond :data:`AREA_RANGE_M` [m] of range.
+#: Point-sampled, the silhouette, the creases, the shadow edges and the fBm texture alias: the two
+#: cameras see different jaggies, and the disparity error they cause grows with range (docs/renderer.md,
+#: "Area-integrated pixels"). Within 25 m one sample keeps the proximity job's images (it flies
+#: 17-20.6 m from the target) and its render budget as they are.
+AREA_SAMPLES, AREA_RANGE_M = 3, 25.0
+
+
+def samples_at(setting: int, r_CT_C: np.ndarray) -> int:
+    """Sub-samples per pixel side for a picture of the target at ``r_CT_C`` [m] in {C}.
+
+    ``setting`` when it is >= 1; 0 chooses by range: 1 up to :data:`AREA_RANGE_M`,
+    :data:`AREA_SAMPLES` beyond.
+    """
+    if setting:
+        return setting
+    return AREA_SAMPLES if float(np.linalg.norm(r_CT_C)) > AREA_RANGE_M else 1
+
+
 class Renderer:
     """CPU stereo renderer of a :class:`TargetModel`.
 
@@ -85,9 +104,15 @@ class Renderer:
     """
 
     def __init__(self, target: TargetModel | None = None, rig: StereoRig = StereoRig(),
-                 sensor: Sensor = Sensor(), lighting: Lighting = Lighting(), backend: str = "raster"):
+                 sensor: Sensor = Sensor(), lighting: Lighting = Lighting(), backend: str = "raster",
+                 samples: int = 1):
         if backend not in BACKENDS:
             raise ValueError(f"Renderer: backend must be one of {BACKENDS}, got {backend!r}")
+        if isinstance(samples, bool) or int(samples) != samples or samples < 0:
+            raise ValueError(f"Renderer: samples must be a whole number >= 0 (0: by range), got {samples!r}")
+        if backend != "raster" and samples != 1:
+            raise ValueError(f"Renderer: samples={samples} needs the raster back end, not {backend!r}")
+        self.samples = int(samples)
         self.target = target if target is not None else default_target()
         self.rig, self.sensor, self.lighting = rig, sensor, lighting
         self.k = kernels()
@@ -147,11 +172,15 @@ class Renderer:
             if eclipse:
                 lit = np.zeros_like(lit)
             img, mask = np.empty(depth.shape, np.uint8), fbuf >= 0
-            R_Tcam = np.ascontiguousarray(R.T)
-            # shade reads depth only where fbuf >= 0 (the background's inf is never read)
-            self.k.shade(depth, fbuf, lit, R_Tcam, -R_Tcam @ t, self._intr,
-                         self.target.face_normals, self.target.face_material, TABLE, self._tex, sun_T,
-                         self.lighting.earth_albedo, self._rad)
+            n = samples_at(self.samples, r)
+            if n > 1:
+                self._shade_area(R, t, n, sun_T, eclipse)
+            else:
+                R_Tcam = np.ascontiguousarray(R.T)
+                # shade reads depth only where fbuf >= 0 (the background's inf is never read)
+                self.k.shade(depth, fbuf, lit, R_Tcam, -R_Tcam @ t, self._intr,
+                             self.target.face_normals, self.target.face_material, TABLE, self._tex, sun_T,
+                             self.lighting.earth_albedo, self._rad)
             s = self.sensor
             if cam == 0:  # metered on the left picture, before the Sun is added; both cameras share it
                 self.exposure = metered_exposure(self._rad, mask, s, self.exposure)
@@ -161,6 +190,21 @@ class Renderer:
             out.append((img, depth, mask))
         (left, depth, mask), (right, _, mask_r) = out
         return StereoFrame(left, right, depth, mask, mask_r, self.exposure, sun_seen)
+
+    def _shade_area(self, R: np.ndarray, t: np.ndarray, n: int, sun_T: np.ndarray, eclipse: bool) -> None:
+        """Radiance of each pixel as the mean of n x n sub-samples (edges, shadows and texture area-integrated)."""
+        rect, depth, fbuf, lit, intr = self.backend.view_area(R, t, n)
+        self._rad.fill(0.0)
+        r0, r1, c0, c1 = (int(v) for v in rect)
+        if r1 <= r0 or c1 <= c0:
+            return
+        if eclipse:
+            lit = np.zeros_like(lit)
+        fine = np.empty(depth.shape, np.float32)
+        R_Tcam = np.ascontiguousarray(R.T)
+        self.k.shade(depth, fbuf, lit, R_Tcam, -R_Tcam @ t, intr, self.target.face_normals, self.target.face_material,
+                     TABLE, self._tex, sun_T, self.lighting.earth_albedo, fine)
+        self._rad[r0:r1, c0:c1] = fine.reshape(r1 - r0, n, c1 - c0, n).mean(axis=(1, 3), dtype=np.float32)
 
     def _add_sun(self, target: np.ndarray, sun_K: np.ndarray) -> bool:
         """The Sun's disk and glare into the current radiance; True if in the field."""
