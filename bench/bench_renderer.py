@@ -4,8 +4,9 @@
 
 Prints the start-up cost (import + kernel load/compile, first pair), the
 median ms per pair for the numba rasteriser (chosen) and the embree ray
-caster (alternative) in the same process, their ratio, and the base64-PNG
-encode/decode cost per image. Set OMP_WAIT_POLICY=PASSIVE (done by the
+caster (alternative) in the same process, their ratio, the pair with
+area-integrated pixels (``samples`` 3 x 3) at 18 and 35 m, and the default
+codec's encode/decode cost per image. Set OMP_WAIT_POLICY=PASSIVE (done by the
 renderer) and compare numbers only within one run: the machines are noisy.
 ``--against REV`` also times, back to back in this process (CPU best of N,
 alternating), the pair with the kernels of git revision ``REV`` (e.g.
@@ -148,8 +149,8 @@ def main(argv: list[str] | None = None) -> int:
     text = encode_image(first.left)
     ms_enc = _median_ms(lambda i: encode_image(first.left), n)
     ms_dec = _median_ms(lambda i: decode_image(text), n)
-    print(f"encode base64 PNG           : {ms_enc:6.2f} ms/image ({len(text) / 1024:.0f} KiB of text)")
-    print(f"decode base64 PNG           : {ms_dec:6.2f} ms/image")
+    print(f"encode (default codec)      : {ms_enc:6.2f} ms/image ({len(text) / 1024:.0f} KiB of text)")
+    print(f"decode (default codec)      : {ms_dec:6.2f} ms/image")
     print(f"target fraction of image    : {first.mask.mean():.3f}")
     return 0
 
