@@ -193,7 +193,7 @@ class ControllerBlock(Block):
         usable = k.usable(bool(u["est_valid"]), u["r_CT_C"], u["v_TC_C"], u["q_TC"], u["omega_IT_T"], q_TC)
         w_T = u["omega_IT_T"] if usable else _ZERO3
         w_dot = np.empty(3)
-        k.omega_dot(w_T, self._I_T, self._I_T_inv, w_dot)
+        k.omega_dot(w_T, self._cst[k.C_I_T:k.C_I_T + 9], self._cst[k.C_I_T_INV:k.C_I_T_INV + 9], w_dot)  # flat
         ref = self._reference(time, hold, w_T, w_dot, usable, y)
         w_C = u["omega_IC_C"]
         if not usable:

@@ -14,6 +14,10 @@ controller's outputs, and so the closed loop's ``results.csv``, bit for bit
 what they were (``tests/blocks/controller/test_kernels.py`` checks it against
 the numpy functions). Without ``fastmath`` LLVM contracts nothing else.
 
+Why element loops instead of slice assignments and ``reshape``: numba compiles each with its
+shape-mismatch error, whose message formatting (``str`` of tuples) cost about 4 of the 10 s
+these kernels took to compile with an empty cache (issue 13.1, the cold start).
+
 Loaded through :func:`rpo.blocks.jit.load_kernels` (stable path, disk cache).
 """
 
@@ -39,7 +43,9 @@ N_PRM = 10
 
 @intrinsic
 def fma(typingctx, a, b, c):
-    """``a * b + c`` rounded once (LLVM's ``llvm.fma.f64``)."""
+    """``a * b + c`` rounded once (LLVM's ``llvm.fma.f64``), three float64 scalars only."""
+    if not all(x == types.float64 for x in (a, b, c)):
+        return None  # a typing error, not LLVM handed an array where a double goes
     sig = types.float64(types.float64, types.float64, types.float64)
 
     def codegen(context, builder, signature, args):
@@ -58,9 +64,13 @@ def dot3(a, b):
 
 @njit(cache=True)
 def mv_rows(M, v, out):
-    """``M @ v`` for a row-major (C-contiguous) 3x3 ``M``, OpenBLAS's order."""
+    """``M @ v`` for a row-major (C-contiguous) 3x3 ``M`` given flat (``M.ravel()``), OpenBLAS's order.
+
+    Flat: the block keeps the inertia in its flat constants, and a ``reshape`` in the kernel
+    compiles its own shape checks (about 0.3 s more with an empty cache).
+    """
     for i in range(3):
-        out[i] = fma(M[i, 2], v[2], fma(M[i, 0], v[0], M[i, 1] * v[1]))
+        out[i] = fma(M[3 * i + 2], v[2], fma(M[3 * i], v[0], M[3 * i + 1] * v[1]))
 
 
 @njit(cache=True)
@@ -121,7 +131,7 @@ def dcm(q, D):
 
 @njit(cache=True)
 def omega_dot(w, I_T, I_T_inv, out):
-    """``I^-1 (-w x I w)`` (``feasibility.omega_dot``)."""
+    """``I^-1 (-w x I w)`` (``feasibility.omega_dot``), the inertia and its inverse flat, row-major."""
     Iw, c = np.empty(3), np.empty(3)
     mv_rows(I_T, w, Iw)
     cross(w, Iw, c)
@@ -234,7 +244,8 @@ def _attitude(r, v, w, w_C, q, D, prm, I_C, f_T, L, out):
     for i in range(3):
         S_a[i] = (w_C[i] - w_ref[i]) + k1 * q_e[i]
     S_a[0], S_a[1], S_a[2] = S_a[0] + k2 * 0.0, S_a[1] + k2, S_a[2] + k2 * 0.0  # + k2 (...) e_y, as numpy adds it
-    out[S_A:S_A + 3] = S_a
+    for i in range(3):
+        out[S_A + i] = S_a[i]
     reaching(S_a, prm[ALPHA_A], I_C, prm[EPS_A], out[T:T + 3])
 
 
@@ -330,22 +341,25 @@ def step_law(est_valid, r, v, q, w, w_C, tab, seg, prm, cst, last, out):
     ok = usable(est_valid, r, v, q, w, u[12:16])
     w_T = np.zeros(3)
     if ok:
-        w_T[:] = w
+        for i in range(3):
+            w_T[i] = w[i]
     w_dot = np.empty(3)
-    omega_dot(w_T, cst[C_I_T:C_I_T + 9].reshape((3, 3)), cst[C_I_T_INV:C_I_T_INV + 9].reshape((3, 3)), w_dot)
+    omega_dot(w_T, cst[C_I_T:C_I_T + 9], cst[C_I_T_INV:C_I_T_INV + 9], w_dot)
     out[A_SYNC] = hold_acceleration(ref[0], w_T, w_dot)
     for i in range(3):
         out[R_REQ + i], out[V_REQ + i] = ref[0, i], ref[1, i]
     if not ok:
         return STEP_UNUSABLE
-    u[0:3], u[3:6], u[6:9], u[9:12] = r, v, w, w_C
+    for i in range(3):
+        u[i], u[3 + i], u[6 + i], u[9 + i] = r[i], v[i], w[i], w_C[i]
     control_law(u, ref, prm, cst[C_I_C:C_I_C + 3], cst[C_F_T:C_F_T + 3], cst[C_L:C_L + 3], w_dot, out)
     done = STEP_DONE
     if not (math.isfinite(w_C[0]) and math.isfinite(w_C[1]) and math.isfinite(w_C[2])):
         done = STEP_NO_GYRO
         for i in range(3):
             out[S_A + i], out[T + i] = last[S_A - THETA + i], 0.0
-    last[:] = out[THETA:R_E + 3]
+    for i in range(R_E + 3 - THETA):
+        last[i] = out[THETA + i]
     f_max = cst[C_F_MAX]
     for i in range(3):  # ThrusterAllocator.allocate_into, ideal throttling
         out[F_THR + 2 * i] = clip(out[F + i], 0.0, f_max)

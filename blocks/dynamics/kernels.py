@@ -244,9 +244,11 @@ def outputs(x, prm, sun_I, tail, out):
     out[6], out[7], out[8] = -out[6], -out[7], -out[8]
     _mat_vec(D_CI, x[9:12], out, 9)
     _canonical(x[12:16], out, 12)
-    out[16:19] = x[16:19]
+    for i in range(16, 19):
+        out[i] = x[i]
     _canonical(x[19:23], out, 19)
-    out[23:26] = x[23:26]
+    for i in range(23, 26):
+        out[i] = x[i]
     # rotation_kernels.compose_inv(q_TI, q_CI) = compose(q_TI, q_CI^-1)
     a0, a1, a2, aw = x[12], x[13], x[14], x[15]
     b0, b1, b2, bw = -x[19], -x[20], -x[21], x[22]
@@ -256,4 +258,5 @@ def outputs(x, prm, sun_I, tail, out):
     _quat_from_rows(D_HI, out, 30)
     _mat_vec(D_CI, sun_I, out, 34)
     _mat_vec(_dcm_rows(x[12:16]), sun_I, out, 37)
-    out[40:52] = tail
+    for i in range(12):  # element by element: a slice assignment compiles numba's shape-error message
+        out[40 + i] = tail[i]

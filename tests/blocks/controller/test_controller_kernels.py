@@ -21,7 +21,7 @@ def test_products_in_openblas_order():
     for _ in range(500):
         M, v, w = rng.normal(size=(3, 3)), rng.normal(size=3) * 10 ** rng.uniform(-6, 4), rng.normal(size=3)
         a, b = np.empty(3), np.empty(3)
-        K.mv_rows(M, v, a)
+        K.mv_rows(M.ravel(), v, a)
         K.mv_t(M, v, b)
         assert K.dot3(v, w) == v @ w
         np.testing.assert_array_equal(_bits(a), _bits(M @ v))
@@ -78,3 +78,13 @@ def test_usable_rejects_what_the_block_coasts_on():
     assert not K.usable(True, good[0], good[1], np.zeros(4), good[3], q)  # |q| ~ 0
     assert not K.usable(True, np.array([0.0, 1e-4, 0.0]), *good[1:], q)  # |r| < 1 mm
     assert not K.usable(True, good[0], np.array([0.0, np.nan, 0.0]), good[2], good[3], q)
+
+
+def test_fma_refuses_anything_but_three_doubles():
+    """A 3x3 matrix where the flat inertia goes is a typing error, not garbage (it read NaN/inf once)."""
+    from numba.core.errors import TypingError
+
+    with pytest.raises(TypingError):
+        K.mv_rows(np.eye(3), np.ones(3), np.empty(3))
+    with pytest.raises(TypingError):
+        K.dot3(np.eye(3), np.eye(3))
