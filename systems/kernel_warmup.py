@@ -4,7 +4,9 @@ With an empty cache numba compiles the kernels of the camera, the dynamics
 and the controller one after the other as the run first calls them, on one
 core: measured cold on the 2-core machine (2026-12-15), the camera's block
 takes 14.8 s to its first picture, the dynamics' 10.2 s and the
-controller's 11.1 s to their first step. This module runs those first calls
+controller's 11.1 s to their first step (18:11, a slower moment, after their kernels
+lost the slice assignments that compiled numba's error formatting: camera 16.9 s,
+dynamics 7.9 s, controller 6.5 s). This module runs those first calls
 in two helper processes side by side, the camera in one and the dynamics
 and the controller in the other, so that the run itself then loads every
 kernel from the cache.
@@ -30,7 +32,7 @@ __all__ = ["GROUPS", "helper_groups", "warm_side_by_side"]
 
 #: FMU file name -> the block this module warms for it
 BLOCKS = {"RpoCamera.fmu": "camera", "RpoDynamics.fmu": "dynamics", "RpoController.fmu": "controller"}
-#: blocks per helper process: the camera's 14.8 s against the dynamics' and controller's 10.2 + 11.1 s
+#: blocks per helper process: the camera's 16.9 s against the dynamics' and controller's 7.9 + 6.5 s (18:11)
 GROUPS = (("camera",), ("dynamics", "controller"))
 
 
