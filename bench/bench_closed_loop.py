@@ -15,8 +15,12 @@ Runs, in one process after a 10 s warm-up (imports, numba cache):
 Then the stages against their budgets, as ratios (<= 1 meets it): the render of
 a stereo pair (camera FMU time per step, encoding included), the controller
 step (controller FMU time per step, FMI included), the start-up (imports and
-instantiating the four FMUs, a fresh process), the whole run (<= 15 s). The
-estimator's cycle and prediction budgets are in ``bench_estimator_cycle.py``.
+instantiating the four FMUs, a fresh process), and the main job as the issue
+counts it (<= 15 s): ``rpo run`` on defaults, the whole process from its start
+to its exit, figures included, in a fresh interpreter with a warm cache. The
+in-process simulation above it is shown for where the time goes, not against
+that budget. The estimator's cycle and prediction budgets are in
+``bench_estimator_cycle.py``.
 Timings on a shared machine are noisy: compare ratios within one run.
 """
 
@@ -41,7 +45,7 @@ from rpo.systems.master.run import simulate_system  # noqa: E402
 from rpo.systems.ssp import read_system  # noqa: E402
 
 #: stage -> budget (issue 13): seconds
-BUDGETS = {"main job wall": 15.0, "render per pair": 20e-3, "controller step": 50e-6, "start-up": 1.5,
+BUDGETS = {"main job, whole process": 15.0, "render per pair": 20e-3, "controller step": 50e-6, "start-up": 1.5,
            "CSV writer share": 0.03}
 
 _STARTUP = """
@@ -87,6 +91,16 @@ def startup(repeat: int = 3) -> float:
     return wall
 
 
+def whole_process() -> float:
+    """Wall seconds of ``rpo run`` on defaults (the main job), a fresh interpreter to its exit."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-c", "import sys; from rpo.systems.cli import main; sys.exit(main())",
+               "run", "--no-progress", "--out", tmp]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, capture_output=True, text=True, check=True)
+        return time.perf_counter() - t0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--stop", type=float, default=1000.0)
@@ -110,7 +124,8 @@ def main() -> None:
               f"{1e3 * sec / steps:7.2f} ms/step")
     print(f"  CSV writer  {writer.seconds:6.2f} s  {100 * writer.seconds / wall:5.1f} %")
     print(f"  master loop, other recording, start-up: {wall - total - writer.seconds:5.2f} s")
-    measured = {"main job wall": wall * 1000.0 / args.stop,
+    # the budget is the default main job's (1000 s): only measured when this run is that long
+    measured = {"main job, whole process": whole_process() if args.stop == 1000.0 else float("nan"),
                 "render per pair": loop.cpu_time["camera"] / loop.steps["camera"],
                 "controller step": loop.cpu_time["controller"] / loop.steps["controller"],
                 "start-up": startup(), "CSV writer share": writer.seconds / wall}
@@ -118,7 +133,7 @@ def main() -> None:
     for stage, budget in BUDGETS.items():
         value = measured[stage]
         shown = f"{100 * value:.1f} %" if stage.endswith("share") else _seconds(value)
-        print(f"  {stage:<18} {shown:>10}  budget {_seconds(budget) if 'share' not in stage else '3 %':>8}"
+        print(f"  {stage:<23} {shown:>10}  budget {_seconds(budget) if 'share' not in stage else '3 %':>8}"
               f"  ratio {value / budget:5.2f}")
 
 
