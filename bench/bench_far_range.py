@@ -19,6 +19,7 @@ silhouette term would see) and perpendicular to it.
     .venv/bin/python bench/bench_far_range.py --ranges 35 --poses 32
     .venv/bin/python bench/bench_far_range.py --poses 48 --set icp_robust_k=0   # plain least squares
     .venv/bin/python bench/bench_far_range.py --ranges 35 --samples 1 2 3        # area-integrated pixels
+    .venv/bin/python bench/bench_far_range.py --ranges 35 --poses 1 --figure docs/img/area_pixels_35m.png
 """
 
 from __future__ import annotations
@@ -91,6 +92,34 @@ def at_range(z: float, n: int, seed: int, params: dict | None = None, samples: i
     return {k: np.array(x, float) for k, x in out.items()}
 
 
+def figure(path: str, z: float, seed: int) -> None:
+    """The first pose's left and right crops at range ``z``, point-sampled against 3 x 3 sub-samples."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rpo.renderer.render import Renderer
+
+    q, sun = next(_poses(1, seed))
+    r = z * BORESIGHT_C
+    frames = {n: Renderer(samples=n).render(r, q, sun) for n in (1, 3)}
+    rows, cols = np.nonzero(frames[1].mask | frames[1].mask_right)
+    r0, r1, c0, c1 = rows.min() - 4, rows.max() + 5, cols.min() - 14, cols.max() + 5
+    fig, axes = plt.subplots(2, 2, figsize=(7.0, 7.0 * (r1 - r0) / (c1 - c0) + 0.8))
+    for i, n in enumerate((1, 3)):
+        for j, (name, img) in enumerate((("left", frames[n].left), ("right", frames[n].right))):
+            ax = axes[i, j]
+            ax.imshow(img[r0:r1, c0:c1], cmap="gray", vmin=0, vmax=255, interpolation="nearest")
+            ax.set_title(f"{name}, {'point-sampled' if n == 1 else '3 x 3 sub-samples'}", fontsize=9)
+            ax.set_xticks([])
+            ax.set_yticks([])
+    fig.suptitle(f"the target at {z:.0f} m, one pixel per square (same pose, Sun, exposure and noise)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Print the error of each point set per range."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -102,7 +131,12 @@ def main(argv: list[str] | None = None) -> int:
                         "several: each in turn on the same poses")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="an estimator parameter, e.g. --set icp_robust_k=0 --set stereo_window=13")
+    p.add_argument("--figure", metavar="PNG", help="only draw the first pose's crops at the first range, "
+                   "point-sampled and 3 x 3 sub-samples, into PNG")
     args = p.parse_args(argv)
+    if args.figure:
+        figure(args.figure, args.ranges[0], args.seed)
+        return 0
     params = {k: float(v) if "." in v or "e" in v else int(v) for k, v in (a.split("=", 1) for a in args.set)}
     print(f"ICP attitude error from the true pose [deg]: median / mean / RMS / max (failed fits); {params or 'defaults'}")
     for z, samples in ((z, s) for z in args.ranges for s in args.samples):

@@ -4,7 +4,9 @@ Pipeline per frame: sun direction into {T}; per camera a G-buffer from the
 geometry back end (``raster``: numba z-buffer + shadow map, the default;
 ``rays``: embree), then the shared numba MLI shader, the Sun's disk and glare when it is in or
 near the field (:mod:`rpo.renderer.glare`) and the sensor model (fixed or
-metered exposure, seeded read noise, 8-bit quantisation).
+metered exposure, seeded read noise, 8-bit quantisation). With ``samples`` > 1
+(by default beyond 25 m) each pixel's radiance is the mean of n x n sub-samples
+of the target's box, as a sensor pixel integrates light (``docs/renderer.md``).
 """
 
 from __future__ import annotations
