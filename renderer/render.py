@@ -110,8 +110,9 @@ class Renderer:
                  samples: int = 1):
         if backend not in BACKENDS:
             raise ValueError(f"Renderer: backend must be one of {BACKENDS}, got {backend!r}")
-        if isinstance(samples, bool) or int(samples) != samples or samples < 0:
-            raise ValueError(f"Renderer: samples must be a whole number >= 0 (0: by range), got {samples!r}")
+        if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 0 <= samples <= 8:
+            # 8 x 8 sub-samples are 64 shader calls a pixel; more buys nothing a pixel can show
+            raise ValueError(f"Renderer: samples must be a whole number in 0..8 (0: by range), got {samples!r}")
         if backend != "raster" and samples != 1:
             raise ValueError(f"Renderer: samples={samples} needs the raster back end, not {backend!r}")
         self.samples = int(samples)

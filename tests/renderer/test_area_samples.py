@@ -89,7 +89,7 @@ def test_out_of_view_and_eclipse_with_samples():
     assert 0 < dark.left.max() < lit.left.max()
 
 
-@pytest.mark.parametrize("bad", [-1, 1.5, True])
+@pytest.mark.parametrize("bad", [-1, 1.5, True, 9, "3"])
 def test_bad_sample_counts_are_refused(bad):
     with pytest.raises(ValueError, match="samples"):
         Renderer(samples=bad)
