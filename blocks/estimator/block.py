@@ -102,7 +102,7 @@ class VisionEstimatorBlock(Block):
             self.model, self.rig, stereo, icp, rel, p["n_model_samples"], p["n_front_points"], p["use_roi"],
             p["seed"], auto_disparities=p["stereo_num_disparities"] == 0,
             acquisition=AcquisitionConfig(ambiguity_ratio=p["acquisition_ambiguity_ratio"]),
-            far_window=p["stereo_window_far"])
+            far_window=p["stereo_window_far"], direct_range=p["direct_range"])
         self.track_config = TrackConfig(p["acquisition"], p["track_loss_unreliable"], p["track_blackout_s"])
         D_CK = self.rig.D_KC.T
         self.fusion_config = FusionConfig(

@@ -18,6 +18,7 @@ import numpy as np
 
 from rpo.blocks.errors import PortError
 from rpo.blocks.estimator.acquisition import Acquisition, AcquisitionConfig
+from rpo.blocks.estimator.direct import refine_direct
 from rpo.blocks.estimator.fit_covariance import fit_attitude_covariance
 from rpo.blocks.estimator.front_surface import FrontSurface, FrontSurfaceModel
 from rpo.blocks.estimator.icp import IcpConfig, IcpResult
@@ -112,16 +113,21 @@ class MeasurementPipeline:
     far_window : int
         With ``auto_disparities``: the SAD window when the predicted nearest
         depth is beyond ``FAR_RANGE_M`` (0: ``stereo.window`` everywhere).
+    direct_range : float
+        Beyond this range of the ICP fit [m] the pose is refined by
+        :func:`rpo.blocks.estimator.direct.refine_direct` (0: never).
     """
 
     def __init__(self, model: Any, rig: Any, stereo: StereoConfig, icp_config: IcpConfig,
                  reliability: ReliabilityConfig, n_model_samples: int = 30000, n_model_points: int = 1000,
                  use_roi: bool = True, seed: int = 0, auto_disparities: bool = False,
-                 acquisition: AcquisitionConfig = AcquisitionConfig(), far_window: int = 0) -> None:
+                 acquisition: AcquisitionConfig = AcquisitionConfig(), far_window: int = 0,
+                 direct_range: float = 0.0) -> None:
         self.rig, self.stereo, self.icp_config, self.reliability = rig, stereo, icp_config, reliability
         self.front = FrontSurfaceModel(model, n_model_samples, seed=seed)
         self.n_model_points, self.use_roi, self.seed = int(n_model_points), bool(use_roi), int(seed)
         self.auto_disparities, self.far_window = bool(auto_disparities), int(far_window)
+        self.direct_range = float(direct_range)
         self.acquisition = Acquisition(model, rig, icp_config, self.front, acquisition, seed)
 
     def decode(self, img_left: Any, img_right: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -192,6 +198,10 @@ class MeasurementPipeline:
                                   self.n_model_points, passes=2, first_front=surf)
             range_m = float(np.linalg.norm(res.r_CT_C))
             verdict = classify_icp(res.ok, res.reason, res.n_used, res.residual, self.reliability, range_m)
+            if verdict.reliable and self.direct_range and range_m > self.direct_range:
+                refined = refine_direct(left, right, self.front, self.rig, res.q_TC, res.r_CT_C)
+                if refined.ok:  # the fit covariance below is then taken at the refined pose
+                    res = replace(res, q_TC=refined.q_TC, r_CT_C=refined.r_CT_C)
             R_att = fit_attitude_covariance(st.points_C, res.q_TC, res.r_CT_C, front.points_T, front.normals_T,
                                             self.icp_config) if verdict.reliable else None
             if verdict.reliable:
