@@ -89,6 +89,15 @@ class RasterBackend:
         self._shadow.draw(self.rk, sx, sy, np.ascontiguousarray(p[:, 2]), self._all, self.target.faces)
         self._s_par = np.array([rad, tpm, self.lighting.shadow_bias])
 
+    def _project(self, R_camT: np.ndarray, t_cam: np.ndarray):
+        """Vertices in the camera ``p``, their safe depths, pixel coordinates, and the faces drawn."""
+        rig = self.rig
+        p = self.target.vertices @ R_camT.T + t_cam
+        z = p[:, 2]
+        zs = np.where(z > Z_NEAR, z, 1.0)
+        sx, sy = rig.fx * p[:, 0] / zs + rig.cx, rig.fy * p[:, 1] / zs + rig.cy
+        return p, zs, sx, sy, (z > Z_NEAR)[self.target.faces].all(axis=1)
+
     def view(self, R_camT: np.ndarray, t_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """G-buffer of one camera with ``p_cam = R_camT p_T + t_cam``.
 
@@ -101,12 +110,7 @@ class RasterBackend:
         lit : (H, W) float32
             Sun visibility in [0, 1].
         """
-        rig = self.rig
-        p = self.target.vertices @ R_camT.T + t_cam
-        z = p[:, 2]
-        zs = np.where(z > Z_NEAR, z, 1.0)
-        sx, sy = rig.fx * p[:, 0] / zs + rig.cx, rig.fy * p[:, 1] / zs + rig.cy
-        ok = (z > Z_NEAR)[self.target.faces].all(axis=1)
+        _, zs, sx, sy, ok = self._project(R_camT, t_cam)
         self._view.draw(self.rk, sx, sy, 1.0 / zs, ok, self.target.faces)
         shape = self._view.q.shape
         depth, fbuf, lit = np.empty(shape), np.empty(shape, np.int32), np.empty(shape, np.float32)
@@ -134,11 +138,7 @@ class RasterBackend:
             ``(fx, fy, cx, cy)`` of the sub-sample grid, for the shader.
         """
         rig = self.rig
-        p = self.target.vertices @ R_camT.T + t_cam
-        z = p[:, 2]
-        zs = np.where(z > Z_NEAR, z, 1.0)
-        sx, sy = rig.fx * p[:, 0] / zs + rig.cx, rig.fy * p[:, 1] / zs + rig.cy
-        ok = (z > Z_NEAR)[self.target.faces].all(axis=1)
+        p, zs, sx, sy, ok = self._project(R_camT, t_cam)
         used = self.target.faces[ok]
         # a face covers part of a pixel up to half a pixel beyond the centres it reaches
         rect = _rect(np.concatenate([sx[used].ravel() - 0.5, sx[used].ravel() + 0.5]),

@@ -37,6 +37,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from rpo.blocks.estimator.front_surface import FrontSurfaceModel
+from rpo.blocks.estimator.icp import plane_rows
 from rpo.blocks.frames import dcm, quat
 
 __all__ = ["DirectConfig", "DirectResult", "refine_direct"]
@@ -99,10 +100,10 @@ def _rays(model: FrontSurfaceModel, rig, D_CT: np.ndarray, r: np.ndarray, u: np.
     D_KC = np.asarray(rig.D_KC, float)
     k_K = np.stack(((u - rig.cx) / rig.fx, (v - rig.cy) / rig.fy, np.ones(u.shape)), axis=-1).reshape(-1, 3)
     k_C = k_K @ D_KC  # D_KC maps {C} to {K}: k_C = D_KC^T k_K (unit depth along z_K)
-    o_C = D_KC.T @ np.array([-0.5 * rig.baseline, 0.0, 0.0])  # the left camera's centre
+    o_C = D_KC.T @ rig.left_centre_K
     D_TC = D_CT.T
     o_T, d_T = D_TC @ (o_C - r), k_C @ D_TC.T
-    return model._rays.intersects_first(np.broadcast_to(o_T, d_T.shape), d_T), k_C, o_C, o_T, d_T
+    return model.rays.intersects_first(np.broadcast_to(o_T, d_T.shape), d_T), k_C, o_C, o_T, d_T
 
 
 def _pixels(model: FrontSurfaceModel, rig, D_CT: np.ndarray, r: np.ndarray, edge: int):
@@ -127,7 +128,7 @@ def _linearise(pair: _Pair, model: FrontSurfaceModel, rig, D_CT, r, gain, offset
     face, k_C, o_C, o_T, d_T = _rays(model, rig, D_CT, r, u, v)
     same = face == face0
     f = np.where(same, face, 0)
-    n_T, p_T = model._plane_normals[f], model._plane_origins[f]
+    n_T, p_T = model.face_normals_T[f], model.face_points_T[f]
     dn = np.einsum("ij,ij->i", n_T, d_T)
     z = np.einsum("ij,ij->i", n_T, p_T - o_T) / np.where(same, dn, -1.0)
     ok = same & (dn < -1e-9) & (z > 0.0)
@@ -138,7 +139,8 @@ def _linearise(pair: _Pair, model: FrontSurfaceModel, rig, D_CT, r, gain, offset
     res = pair.L[v, u] - gain * Rv - offset
     n_C = n_T @ D_CT.T
     p = o_C + z[:, None] * k_C
-    dz = np.hstack((np.cross(p - r, n_C), n_C)) / np.einsum("ij,ij->i", n_C, k_C)[:, None]
+    # a small motion moves the face plane by the point-to-plane row, along the ray by 1 / (n . k)
+    dz = plane_rows(p - r, n_C) / np.einsum("ij,ij->i", n_C, k_C)[:, None]
     J = np.empty((u.size, 8))
     J[:, :6] = (gain * Gv * (-fx * b / z**2))[:, None] * dz
     J[:, 6], J[:, 7] = -Rv, -1.0

@@ -92,9 +92,11 @@ class FrontSurfaceModel:
         self.radius = float(np.linalg.norm(self.vertices_T, axis=1).max())  # [m] farthest vertex from the {T} origin
         # n . (X - c) < 0  <=>  n . c > n . X: n . X once, so each pose costs one (m, 3) @ (3,)
         self._nX = np.einsum("ij,ij->i", self.normals_T, self.points_T)
-        self._plane_origins = np.asarray(self.mesh.triangles[:, 0, :], dtype=float)
-        self._plane_normals = np.asarray(self.mesh.face_normals, dtype=float)
-        self._rays = FirstHit(self.mesh)  # trimesh's embree query without importing trimesh (issue 13)
+        # each face's plane (a vertex and the unit normal, {T}) and the first-hit ray scene: the
+        # occlusion test here and the direct stereo refinement (rpo.blocks.estimator.direct) share them
+        self.face_points_T = np.asarray(self.mesh.triangles[:, 0, :], dtype=float)
+        self.face_normals_T = np.asarray(self.mesh.face_normals, dtype=float)
+        self.rays = FirstHit(self.mesh)  # trimesh's embree query without importing trimesh (issue 13)
         self._eps = 1e-6 * float(self.mesh.scale) + 1e-4  # [m] tolerance of "hit before the sample"
 
     def _camera_centres_T(self, D_TC: np.ndarray, r_CT_C: np.ndarray, rig: Any, both: bool) -> list[np.ndarray]:
@@ -143,14 +145,14 @@ class FrontSurfaceModel:
         d = np.tile(X_T, (len(centres), 1)) - c
         dist = np.linalg.norm(d, axis=1)
         d = d / dist[:, None]
-        tri = np.asarray(self._rays.intersects_first(c, d))
+        tri = np.asarray(self.rays.intersects_first(c, d))
         hit = np.full(len(d), np.inf)
         ray = np.flatnonzero(tri >= 0)
-        n = self._plane_normals[tri[ray]]
+        n = self.face_normals_T[tri[ray]]
         along = np.einsum("ij,ij->i", d[ray], n)
         ok = np.abs(along) > 1e-5  # trimesh's planes_lines: a ray in the face's plane is no hit
         ray, n, along = ray[ok], n[ok], along[ok]
-        hit[ray] = np.abs(np.einsum("ij,ij->i", self._plane_origins[tri[ray]] - c[ray], n) / along)
+        hit[ray] = np.abs(np.einsum("ij,ij->i", self.face_points_T[tri[ray]] - c[ray], n) / along)
         return np.all((hit >= dist - self._eps).reshape(len(centres), m), axis=0)
 
     def roi(self, D_CT: np.ndarray, r_CT_C: np.ndarray, rig: Any, margin: int = 16) -> tuple[int, int, int, int] | None:
