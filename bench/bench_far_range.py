@@ -59,6 +59,7 @@ def at_range(z: float, n: int, seed: int, params: dict | None = None, samples: i
     ``samples``: the renderer's sub-samples per pixel side (``--samples``; 0 by range, as the camera).
     """
     from rpo.blocks.estimator.block import VisionEstimatorBlock
+    from rpo.blocks.estimator.direct import refine_direct
     from rpo.blocks.estimator.stereo import reproject
     from rpo.renderer.render import Renderer
 
@@ -66,8 +67,8 @@ def at_range(z: float, n: int, seed: int, params: dict | None = None, samples: i
     rig, r = ren.rig, z * BORESIGHT_C
     pipe = VisionEstimatorBlock({"r_CT_C0": list(r), "q_TC0": [0.0, 0.0, 0.0, 1.0], **(params or {})}).pipeline
     window = np.ones((pipe.stereo.window, pipe.stereo.window), np.uint8)
-    out: dict[str, list] = {"stereo": [], "true disparity": [], "stereo, window edges out": [], "los": [], "perp": [],
-                            "position": []}
+    out: dict[str, list] = {"stereo": [], "stereo + direct": [], "true disparity": [], "stereo, window edges out": [],
+                            "los": [], "perp": [], "position": []}
     for q, sun in _poses(n, seed):
         frame = ren.render(r, q, sun)
         surf = pipe.front_surface(q, r)
@@ -85,7 +86,10 @@ def at_range(z: float, n: int, seed: int, params: dict | None = None, samples: i
             res = pipe.register_points(pts, q, r, surf) if len(pts) >= pipe.icp_config.min_points else None
             e = _error_deg(res.q_TC, q) if res is not None and res.ok else np.full(3, np.nan)
             out[name].append(np.linalg.norm(e))
-            if name == "stereo":
+            if name == "stereo":  # and the estimator's refinement beyond direct_range, from that fit
+                d = refine_direct(frame.left, frame.right, pipe.front, rig, res.q_TC, res.r_CT_C) \
+                    if res is not None and res.ok else None
+                out["stereo + direct"].append(np.linalg.norm(_error_deg(d.q_TC, q)) if d is not None else np.nan)
                 out["position"].append(np.linalg.norm(res.r_CT_C - r) if res is not None and res.ok else np.nan)
                 out["los"].append(abs(e @ BORESIGHT_C))
                 out["perp"].append(np.linalg.norm(e - (e @ BORESIGHT_C) * BORESIGHT_C))
@@ -142,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     for z, samples in ((z, s) for z in args.ranges for s in args.samples):
         e = at_range(z, args.poses, args.seed, params, samples)
         print(f"{z:5.1f} m, {samples} sample(s) per pixel side")
-        for name in ("stereo", "true disparity", "stereo, window edges out"):
+        for name in ("stereo", "stereo + direct", "true disparity", "stereo, window edges out"):
             x = e[name]
             print(f"  {name:26s} {np.nanmedian(x):5.2f} / {np.nanmean(x):5.2f} / {np.sqrt(np.nanmean(x * x)):5.2f}"
                   f" / {np.nanmax(x):5.2f}  ({int(np.isnan(x).sum())} failed)")
