@@ -45,6 +45,7 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 from rpo.blocks.errors import PortError, RpoError
 from rpo.blocks.ports import Block, Port, coerce
 from rpo.fmus._describe import complete, initial_outputs
+from rpo.fmus._exit import release_state_at_exit
 from rpo.fmus._guard import GuardedSlave
 
 _VARIABLE = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}
@@ -76,6 +77,7 @@ class BlockFmu(GuardedSlave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        release_state_at_exit(type(self).__name__, self.resources)  # see rpo.fmus._exit
         spec = self.block_class.spec
         self.description = spec.doc
         self._values: dict[str, Any] = {}  # parameters and inputs, by FMI scalar name

@@ -225,7 +225,7 @@ STATE_CHILD = textwrap.dedent('''
         bases = {}
         for line in open("/proc/self/maps"):
             fields = line.split(None, 5)
-            if len(fields) == 6 and "rpo-fmu-" in fields[5] and int(fields[2], 16) == 0:
+            if len(fields) == 6 and "/binaries/linux64/Rpo" in fields[5] and int(fields[2], 16) == 0:
                 bases.setdefault(fields[5].strip(), int(fields[0].split("-")[0], 16))
         return {path: ctypes.string_at(base + offset, 16) != bytes(16) for path, base in bases.items()}
 
@@ -236,6 +236,13 @@ STATE_CHILD = textwrap.dedent('''
     if sys.argv[1] == "run":
         with tempfile.TemporaryDirectory() as out:
             rpo.run(structure, stop_time=2.0, out=out, progress=False)
+    elif sys.argv[1] == "fmpy":  # another Python host: FMPy's own simulate_fmu, no rpo master
+        import atexit
+        from fmpy import simulate_fmu
+        # registered first, so it runs last: after the FMU's own exit handler (rpo.fmus._exit)
+        atexit.register(lambda: print(sorted((Path(p).name, live) for p, live in live_states(offset).items())))
+        simulate_fmu(str(structure.component("controller").fmu), stop_time=1.0, step_size=0.1, output_interval=0.1)
+        raise SystemExit
     else:  # an instance that answered fmi2Fatal stays allocated, and so does its library
         from rpo.systems.errors import FmuStepError
         from rpo.systems.master.slaves import Slave
@@ -264,3 +271,12 @@ def test_no_fmu_library_still_loaded_holds_pythonfmu_state_at_exit(shipped, tmp_
     fatal = subprocess.run([sys.executable, "-c", STATE_CHILD, "fatal"], capture_output=True, text=True, timeout=300)
     assert fatal.returncode == 0, fatal.stderr[-2000:]
     assert fatal.stdout.splitlines()[-2:] == ["fatal", "[('RpoController.so (deleted)', False)]"]
+
+
+def test_an_fmu_run_by_fmpy_alone_releases_its_pythonfmu_state_before_exit(shipped):
+    # the same double release at exit for any Python host that ran an rpo FMU without the rpo master
+    # (valgrind showed it after one fmpy.simulate_fmu): the FMU's atexit handler resets the state first
+    shipped("proximity")
+    run = subprocess.run([sys.executable, "-c", STATE_CHILD, "fmpy"], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.splitlines()[-1] == "[('RpoController.so (deleted)', False)]"  # loaded, released
