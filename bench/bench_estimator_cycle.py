@@ -11,7 +11,11 @@ core switched off and on (OpenCV's threads, ICP's threaded neighbour queries),
 and the filter predict and the tracking cycle against issue 13's budgets
 (0.05 ms, 30 ms) as ratios.
 
-    python bench/bench_estimator_cycle.py [n_images]
+At ``--range`` beyond the estimator's ``direct_range`` (25 m) the ICP stage includes the direct
+model-based stereo; the cycle is then also timed without it (``direct_range`` out of reach), and
+compared with issue 11's 50 ms at any range.
+
+    python bench/bench_estimator_cycle.py [n_images] [--range 35]
 """
 
 from __future__ import annotations
@@ -34,10 +38,10 @@ STAGES = ("decode", "front_surface", "stereo", "icp", "filters")
 IMAGE_PERIOD, STEP = 5.0, 0.5
 
 
-def tumbling_pairs(n: int) -> list[tuple[float, dict, np.ndarray, np.ndarray]]:
-    """``(t, camera outputs, r_CT_C, q_TC)`` every 5 s of a target turning at 1 deg/s."""
+def tumbling_pairs(n: int, range_m: float = 18.7) -> list[tuple[float, dict, np.ndarray, np.ndarray]]:
+    """``(t, camera outputs, r_CT_C, q_TC)`` every 5 s of a target turning at 1 deg/s, ``range_m`` away."""
     cam = CameraBlock()
-    r = np.array([0.0, -18.7, 0.0])
+    r = np.array([0.0, -range_m, 0.0])
     sun = np.array([0.2, 0.9, 0.3]) / np.linalg.norm([0.2, 0.9, 0.3])
     rate = np.deg2rad([0.4, -0.6, 0.7])
     out = []
@@ -76,6 +80,7 @@ def run(pairs, params: dict) -> tuple[dict[str, list[float]], float, float]:
 
 
 PREDICT_BUDGET_MS, CYCLE_BUDGET_MS = 0.05, 30.0  # issue 13, stage budgets
+ANY_RANGE_BUDGET_MS = 50.0  # issue 11: the tracking cycle at any range
 
 
 def predict_ms(pairs, params: dict, n: int = 500) -> tuple[float, float]:
@@ -120,32 +125,49 @@ def levers(pairs, params: dict) -> None:
 
 
 def main(argv: list[str]) -> None:
-    n = int(argv[1]) if len(argv) > 1 else 12
-    print(f"rendering {n} pairs (not timed) ...")
-    pairs = tumbling_pairs(n)
-    base = {"r_CT_C0": [0.0, -18.7, 0.0], "q_TC0": [0.0, 0.0, 0.0, 1.0]}
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("n_images", type=int, nargs="?", default=12)
+    parser.add_argument("--range", type=float, default=18.7, dest="range_m", help="target range [m]")
+    args = parser.parse_args(argv[1:])
+    n = args.n_images
+    print(f"rendering {n} pairs at {args.range_m:g} m (not timed) ...")
+    pairs = tumbling_pairs(n, args.range_m)
+    base = {"r_CT_C0": [0.0, -args.range_m, 0.0], "q_TC0": [0.0, 0.0, 0.0, 1.0]}
     run(pairs[:2], base)  # warm-up: imports, kd-tree and embree first calls
     results = {}
-    for label, params in (("ROI (default)", base), ("full frame (baseline)", {**base, "use_roi": False})):
+    cases = [("ROI (default)", base), ("full frame (baseline)", {**base, "use_roi": False})]
+    direct = args.range_m > VisionEstimatorBlock(base).pipeline.direct_range
+    if direct:
+        cases.append(("without the direct stereo", {**base, "direct_range": 1e9}))
+    for label, params in cases:
         times, e_r, e_q = run(pairs, params)
         med = {s: float(np.median(v[1:])) for s, v in times.items()}  # first image: initialisation
         results[label] = sum(med.values())
         print(f"\n{label}: median ms per image cycle over {n - 1} images")
         for s in STAGES:
-            print(f"  {s:14s} {med[s]:7.1f}")
+            print(f"  {s:14s} {med[s]:7.1f}" + ("  (direct stereo included)" if s == "icp" and direct
+                                                and label != "without the direct stereo" else ""))
         print(f"  {'total':14s} {results[label]:7.1f}  (target <= 100 ms)")
         print(f"  last errors: position {e_r:.3f} m, attitude {e_q:.2f} deg")
     ratio = results["full frame (baseline)"] / results["ROI (default)"]
     print(f"\nspeed-up of the ROI cycle over the full-frame baseline: {ratio:.2f}x")
+    if direct:
+        print(f"the direct stereo's share: {results['ROI (default)'] - results['without the direct stereo']:.1f} ms"
+              " an image")
     levers(pairs, base)
 
     adv, step = predict_ms(pairs, base)
     cycle = results["ROI (default)"]
-    print("\nagainst the stage budgets (issue 13; ratio <= 1 meets it):")
+    print("\nagainst the stage budgets (ratio <= 1 meets it):")
     print(f"  predict (filters, one 0.2 s step)   {adv:7.3f} ms / {PREDICT_BUDGET_MS} ms = "
-          f"{adv / PREDICT_BUDGET_MS:5.2f}")
-    print(f"  tracking cycle (per image, ROI)     {cycle:7.1f} ms / {CYCLE_BUDGET_MS:.0f} ms   = "
-          f"{cycle / CYCLE_BUDGET_MS:5.2f}")
+          f"{adv / PREDICT_BUDGET_MS:5.2f}  (issue 13)")
+    if not direct:  # issue 13's budget is the main job's, 17-21 m
+        print(f"  tracking cycle (per image, ROI)     {cycle:7.1f} ms / {CYCLE_BUDGET_MS:.0f} ms   = "
+              f"{cycle / CYCLE_BUDGET_MS:5.2f}  (issue 13, the main job's range)")
+    print(f"  tracking cycle (per image, ROI)     {cycle:7.1f} ms / {ANY_RANGE_BUDGET_MS:.0f} ms   = "
+          f"{cycle / ANY_RANGE_BUDGET_MS:5.2f}  (issue 11, any range)")
     print(f"  (whole estimator step without an image, inputs and outputs included: {step:.3f} ms)")
 
 

@@ -46,7 +46,8 @@ __all__ = ["DirectConfig", "DirectResult", "refine_direct"]
 @dataclass(frozen=True)
 class DirectConfig:
     """Parameters of :func:`refine_direct`: smoothing [px], edge margin [px], Cauchy constant,
-    iteration limit, least pixels, and the largest move from the start [deg], [m]."""
+    iteration limit, least pixels, the largest move from the start [deg], [m], and the step
+    below which it has converged [rad], [m]."""
 
     sigma: float = 1.0
     edge_px: int = 2
@@ -55,6 +56,10 @@ class DirectConfig:
     min_pixels: int = 200
     max_move_deg: float = 5.0
     max_move_m: float = 0.5
+    # 0.006 deg and 0.1 mm: two orders below the far fit's error (~1 deg, ~0.1 m), so a step
+    # this small changes nothing a user sees; each trial re-casts every pixel's ray
+    step_tol_rad: float = 1e-4
+    step_tol_m: float = 1e-4
 
 
 @dataclass(frozen=True)
@@ -70,17 +75,24 @@ class DirectResult:
 
 
 class _Pair:
-    """The smoothed pair and the right image's column gradient, float64."""
+    """The smoothed pair and the right image's column gradient, float64, on rows ``v0 .. v1 - 1``.
 
-    def __init__(self, left: np.ndarray, right: np.ndarray, sigma: float):
+    Only the rows the pixels use are smoothed (the target covers a fifth of the frame at 35 m),
+    with the blur's radius of rows beyond them, so they are the whole frame's values to the bit.
+    """
+
+    def __init__(self, left: np.ndarray, right: np.ndarray, sigma: float, v0: int, v1: int):
+        pad = int(np.ceil(4.0 * sigma)) + 1 if sigma > 0 else 0  # OpenCV's kernel radius for a float image
+        a, b = max(v0 - pad, 0), min(v1 + pad, np.shape(left)[0])
+
         def smooth(img: np.ndarray) -> np.ndarray:
-            f = np.asarray(img, np.float32)
+            f = np.asarray(img[a:b], np.float32)
             return (cv2.GaussianBlur(f, (0, 0), sigma) if sigma > 0 else f).astype(np.float64)
 
         self.L, self.R = smooth(left), smooth(right)
         self.G = np.zeros_like(self.R)
         self.G[:, 1:-1] = 0.5 * (self.R[:, 2:] - self.R[:, :-2])
-        self.w = self.R.shape[1]
+        self.w, self.row0 = self.R.shape[1], a
 
     def right_at(self, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """R and its gradient at real columns ``u`` of whole rows ``v``, linear in u.
@@ -90,7 +102,7 @@ class _Pair:
         """
         i = np.floor(u).astype(np.intp)
         f = u - i
-        flat = v * self.w + i
+        flat = (v - self.row0) * self.w + i
         R, G = self.R.ravel(), self.G.ravel()
         return (1.0 - f) * R[flat] + f * R[flat + 1], (1.0 - f) * G[flat] + f * G[flat + 1]
 
@@ -136,7 +148,7 @@ def _linearise(pair: _Pair, model: FrontSurfaceModel, rig, D_CT, r, gain, offset
     u_r = u - fx * b / z
     ok &= (u_r >= 1.0) & (u_r <= pair.w - 3.0)
     Rv, Gv = pair.right_at(np.where(ok, u_r, 1.0), v)
-    res = pair.L[v, u] - gain * Rv - offset
+    res = pair.L[v - pair.row0, u] - gain * Rv - offset
     n_C = n_T @ D_CT.T
     p = o_C + z[:, None] * k_C
     # a small motion moves the face plane by the point-to-plane row, along the ray by 1 / (n . k)
@@ -173,12 +185,12 @@ def refine_direct(left: np.ndarray, right: np.ndarray, model: FrontSurfaceModel,
         refinement would move farther than ``max_move_deg`` / ``max_move_m``.
     """
     q0, r0 = np.asarray(q_TC, float), np.asarray(r_CT_C, float)
-    pair = _Pair(left, right, config.sigma)
     D0 = dcm(q0).T
     u, v, face0 = _pixels(model, rig, D0, r0, config.edge_px)
     if u.size < config.min_pixels:
         return DirectResult(False, f"{u.size} pixels show one face (fewer than {config.min_pixels})", q0.copy(),
                             r0.copy(), int(u.size))
+    pair = _Pair(left, right, config.sigma, int(v.min()), int(v.max()) + 1)
     D_CT, r, gain, offset = D0, r0.copy(), 1.0, 0.0
     res, J, ok = _linearise(pair, model, rig, D_CT, r, gain, offset, u, v, face0)
     scale = 1.4826 * float(np.median(np.abs(res[ok]))) + 1e-9  # fixed: the cost of every trial is comparable
@@ -199,6 +211,7 @@ def refine_direct(left: np.ndarray, right: np.ndarray, model: FrontSurfaceModel,
             except np.linalg.LinAlgError:  # a pose direction no pixel sees (an untextured view)
                 return DirectResult(False, "singular normal matrix: the pixels do not fix the pose", q0.copy(),
                                     r0.copy(), int(u.size), it)
+            small = np.linalg.norm(step[:3]) < config.step_tol_rad and np.linalg.norm(step[3:6]) < config.step_tol_m
             D_try = Rotation.from_rotvec(step[:3]).as_matrix() @ D_CT
             trial = _linearise(pair, model, rig, D_try, r + step[3:6], gain + step[6], offset + step[7], u, v, face0)
             both = trial[2] & ok
@@ -207,8 +220,12 @@ def refine_direct(left: np.ndarray, right: np.ndarray, model: FrontSurfaceModel,
                 res, J, ok = trial
                 lam = max(lam / 3.0, 1e-6)
                 break
-            lam *= 4.0
-        if lam > 1e4 or (np.linalg.norm(step[:3]) < 1e-6 and np.linalg.norm(step[3:6]) < 1e-5):
+            if small:  # even a step this small does not lower the cost: at the minimum
+                break
+            # past the first step the cost often has its minimum within a tenth of the Gauss-Newton
+            # step (the noise floor): shrink fast, each trial re-casts every ray (x 0.5, 0.1, 0.01)
+            lam = max(lam * 10.0, 1.0)
+        if lam > 1e4 or small:
             break
     moved = float(np.degrees(np.linalg.norm(Rotation.from_matrix(D_CT @ D0.T).as_rotvec())))
     if moved > config.max_move_deg or np.linalg.norm(r - r0) > config.max_move_m:

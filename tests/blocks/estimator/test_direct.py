@@ -33,7 +33,7 @@ def test_the_analytic_jacobian_is_the_residuals_derivative(pipeline):
     rig = pipeline.rig
     v, u = np.mgrid[0:rig.height, 0:rig.width]
     ramp = (0.3 * u + 0.1 * v).astype(np.float32)
-    pair = direct._Pair(ramp, ramp, 0.0)
+    pair = direct._Pair(ramp, ramp, 0.0, 0, rig.height)
     D_CT = dcm(Q).T
     uu, vv, face = direct._pixels(pipeline.front, rig, D_CT, R35, 2)
     assert uu.size > 500
@@ -60,6 +60,34 @@ def test_refinement_moves_a_35_m_fit_towards_the_truth(pipeline):
     assert _error_deg(off, Q) == pytest.approx(2.0, abs=1e-6)
     assert _error_deg(out.q_TC, Q) < 0.8
     assert np.linalg.norm(out.r_CT_C - R35) < np.linalg.norm(start_r - R35)
+
+
+def test_the_rows_smoothed_are_the_whole_frames_to_the_bit():
+    rng = np.random.default_rng(3)
+    left, right = (rng.integers(0, 256, (480, 640)).astype(np.uint8) for _ in range(2))
+    whole = direct._Pair(left, right, 1.0, 0, 480)
+    for v0, v1 in ((0, 40), (200, 260), (470, 480)):
+        part = direct._Pair(left, right, 1.0, v0, v1)
+        v, u = np.mgrid[v0:v1, 0:638]
+        for got, want in ((part.L, whole.L), (part.R, whole.R), (part.G, whole.G)):
+            assert np.array_equal(got[v - part.row0, u], want[v, u])
+        uu = u.ravel() + 0.37
+        assert all(np.array_equal(a, b) for a, b in zip(part.right_at(uu, v.ravel()), whole.right_at(uu, v.ravel())))
+
+
+def test_a_35_m_refinement_takes_few_ray_casts(pipeline, monkeypatch):
+    """Each trial pose re-casts every pixel's ray: at the minimum the damping must give up in a few trials.
+
+    (Growing it 4x a trial from 1e-3 took 12 trials to shrink a rejected 0.13 deg step below 0.006 deg.)
+    """
+    frame = Renderer(samples=3).render(R35, Q, SUN)
+    off = (Rotation.from_rotvec(np.radians(1.5) * np.array([0.0, 0.6, 0.8])) * Rotation.from_quat(Q)).as_quat()
+    calls = []
+    linearise = direct._linearise
+    monkeypatch.setattr(direct, "_linearise", lambda *a: calls.append(1) or linearise(*a))
+    out = direct.refine_direct(frame.left, frame.right, pipeline.front, pipeline.rig, off, R35)
+    assert out.ok and _error_deg(out.q_TC, Q) < 0.8
+    assert len(calls) <= out.iterations + 4, (len(calls), out.iterations)
 
 
 def test_too_few_pixels_and_too_far_a_move_keep_the_start(pipeline):
