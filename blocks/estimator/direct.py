@@ -107,15 +107,19 @@ class _Pair:
         return (1.0 - f) * R[flat] + f * R[flat + 1], (1.0 - f) * G[flat] + f * G[flat + 1]
 
 
-def _rays(model: FrontSurfaceModel, rig, D_CT: np.ndarray, r: np.ndarray, u: np.ndarray, v: np.ndarray):
-    """First face hit by the left camera's ray through each pixel, with the rays in {C} and {T}."""
+def _left_rays(rig, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The left camera's centre and its rays through pixels ``(u, v)`` in {C}, unit depth along z_K."""
     D_KC = np.asarray(rig.D_KC, float)
     k_K = np.stack(((u - rig.cx) / rig.fx, (v - rig.cy) / rig.fy, np.ones(u.shape)), axis=-1).reshape(-1, 3)
-    k_C = k_K @ D_KC  # D_KC maps {C} to {K}: k_C = D_KC^T k_K (unit depth along z_K)
-    o_C = D_KC.T @ rig.left_centre_K
+    return D_KC.T @ rig.left_centre_K, k_K @ D_KC  # D_KC maps {C} to {K}: k_C = D_KC^T k_K
+
+
+def _first_faces(model: FrontSurfaceModel, D_CT: np.ndarray, r: np.ndarray, o_C: np.ndarray,
+                 k_C: np.ndarray) -> np.ndarray:
+    """The first face each ray meets with the target at pose ``(D_CT, r)`` (-1: none)."""
     D_TC = D_CT.T
     o_T, d_T = D_TC @ (o_C - r), k_C @ D_TC.T
-    return model.rays.intersects_first(np.broadcast_to(o_T, d_T.shape), d_T), k_C, o_C, o_T, d_T
+    return model.rays.intersects_first(np.broadcast_to(o_T, d_T.shape), d_T)
 
 
 def _pixels(model: FrontSurfaceModel, rig, D_CT: np.ndarray, r: np.ndarray, edge: int):
@@ -125,7 +129,7 @@ def _pixels(model: FrontSurfaceModel, rig, D_CT: np.ndarray, r: np.ndarray, edge
         return np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros(0, np.intp)
     u0, v0, u1, v1 = roi
     vv, uu = np.mgrid[v0:v1, u0:u1]
-    face = _rays(model, rig, D_CT, r, uu, vv)[0].reshape(uu.shape)
+    face = _first_faces(model, D_CT, r, *_left_rays(rig, uu, vv)).reshape(uu.shape)
     f = face.astype(np.float32)  # face indices < 2^24 are exact in float32
     kernel = np.ones((2 * edge + 1, 2 * edge + 1), np.uint8)
     lo = cv2.erode(f, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=-1.0)
@@ -134,29 +138,49 @@ def _pixels(model: FrontSurfaceModel, rig, D_CT: np.ndarray, r: np.ndarray, edge
     return uu.ravel()[keep], vv.ravel()[keep], face.ravel()[keep]
 
 
-def _linearise(pair: _Pair, model: FrontSurfaceModel, rig, D_CT, r, gain, offset, u, v, face0):
-    """Residuals, Jacobian rows (omega, t, gain, offset) and the pixels that still show their face."""
-    fx, b = float(rig.fx), float(rig.baseline)
-    face, k_C, o_C, o_T, d_T = _rays(model, rig, D_CT, r, u, v)
-    same = face == face0
-    f = np.where(same, face, 0)
-    n_T, p_T = model.face_normals_T[f], model.face_points_T[f]
-    dn = np.einsum("ij,ij->i", n_T, d_T)
-    z = np.einsum("ij,ij->i", n_T, p_T - o_T) / np.where(same, dn, -1.0)
-    ok = same & (dn < -1e-9) & (z > 0.0)
-    z = np.where(ok, z, 1.0)
-    u_r = u - fx * b / z
-    ok &= (u_r >= 1.0) & (u_r <= pair.w - 3.0)
-    Rv, Gv = pair.right_at(np.where(ok, u_r, 1.0), v)
-    res = pair.L[v - pair.row0, u] - gain * Rv - offset
-    n_C = n_T @ D_CT.T
-    p = o_C + z[:, None] * k_C
-    # a small motion moves the face plane by the point-to-plane row, along the ray by 1 / (n . k)
-    dz = plane_rows(p - r, n_C) / np.einsum("ij,ij->i", n_C, k_C)[:, None]
-    J = np.empty((u.size, 8))
-    J[:, :6] = (gain * Gv * (-fx * b / z**2))[:, None] * dz
-    J[:, 6], J[:, 7] = -Rv, -1.0
-    return res, J, ok
+class _Views:
+    """The chosen left pixels and what no pose changes: their rays in {C}, their faces, their values."""
+
+    def __init__(self, pair: _Pair, model: FrontSurfaceModel, rig, u: np.ndarray, v: np.ndarray,
+                 face0: np.ndarray):
+        self.pair, self.model, self.u, self.v, self.face0 = pair, model, u, v, face0
+        self.fxb = float(rig.fx) * float(rig.baseline)
+        self.o_C, self.k_C = _left_rays(rig, u, v)
+        # a pose moves each face's plane once: the planes are worked per face, then gathered
+        self.faces, self.face_of = np.unique(face0, return_inverse=True)
+        self.n_T, self.p_T = model.face_normals_T[self.faces], model.face_points_T[self.faces]
+        self.L = pair.L[v - pair.row0, u]
+
+
+class _Trial:
+    """The residuals at one pose, the pixels that count, and what the Jacobian there reuses."""
+
+    __slots__ = ("res", "ok", "z", "n_C", "nk", "Rv", "Gv")
+
+    def __init__(self, views: _Views, D_CT: np.ndarray, r: np.ndarray, gain: float, offset: float):
+        w = views
+        same = _first_faces(w.model, D_CT, r, w.o_C, w.k_C) == w.face0
+        n_face = w.n_T @ D_CT.T  # the faces' normals in {C}
+        c_face = np.einsum("ij,ij->i", n_face, w.p_T @ D_CT.T + (r - w.o_C))  # n . (p - o) in {C}
+        self.n_C = n_face[w.face_of]
+        self.nk = np.einsum("ij,ij->i", self.n_C, w.k_C)  # the ray's slant on its face (< 0: facing)
+        z = c_face[w.face_of] / np.where(same, self.nk, -1.0)
+        ok = same & (self.nk < -1e-9) & (z > 0.0)
+        self.z = z = np.where(ok, z, 1.0)
+        u_r = w.u - w.fxb / z
+        ok &= (u_r >= 1.0) & (u_r <= w.pair.w - 3.0)
+        self.Rv, self.Gv = w.pair.right_at(np.where(ok, u_r, 1.0), w.v)
+        self.res, self.ok = w.L - gain * self.Rv - offset, ok
+
+    def jacobian(self, views: _Views, r: np.ndarray, gain: float) -> np.ndarray:
+        """Rows (omega, t, gain, offset): only for a pose that is kept."""
+        p = views.o_C + self.z[:, None] * views.k_C
+        # a small motion moves the face plane by the point-to-plane row, along the ray by 1 / (n . k)
+        dz = plane_rows(p - r, self.n_C) / self.nk[:, None]
+        J = np.empty((self.z.size, 8))
+        J[:, :6] = (gain * self.Gv * (-views.fxb / self.z**2))[:, None] * dz
+        J[:, 6], J[:, 7] = -self.Rv, -1.0
+        return J
 
 
 def refine_direct(left: np.ndarray, right: np.ndarray, model: FrontSurfaceModel, rig, q_TC: np.ndarray,
@@ -190,9 +214,10 @@ def refine_direct(left: np.ndarray, right: np.ndarray, model: FrontSurfaceModel,
     if u.size < config.min_pixels:
         return DirectResult(False, f"{u.size} pixels show one face (fewer than {config.min_pixels})", q0.copy(),
                             r0.copy(), int(u.size))
-    pair = _Pair(left, right, config.sigma, int(v.min()), int(v.max()) + 1)
+    views = _Views(_Pair(left, right, config.sigma, int(v.min()), int(v.max()) + 1), model, rig, u, v, face0)
     D_CT, r, gain, offset = D0, r0.copy(), 1.0, 0.0
-    res, J, ok = _linearise(pair, model, rig, D_CT, r, gain, offset, u, v, face0)
+    now = _Trial(views, D_CT, r, gain, offset)
+    res, ok, J = now.res, now.ok, now.jacobian(views, r, gain)
     scale = 1.4826 * float(np.median(np.abs(res[ok]))) + 1e-9  # fixed: the cost of every trial is comparable
 
     def cost(res_: np.ndarray, mask: np.ndarray) -> float:
@@ -213,11 +238,11 @@ def refine_direct(left: np.ndarray, right: np.ndarray, model: FrontSurfaceModel,
                                     r0.copy(), int(u.size), it)
             small = np.linalg.norm(step[:3]) < config.step_tol_rad and np.linalg.norm(step[3:6]) < config.step_tol_m
             D_try = Rotation.from_rotvec(step[:3]).as_matrix() @ D_CT
-            trial = _linearise(pair, model, rig, D_try, r + step[3:6], gain + step[6], offset + step[7], u, v, face0)
-            both = trial[2] & ok
-            if cost(trial[0], both) <= cost(res, both):
+            trial = _Trial(views, D_try, r + step[3:6], gain + step[6], offset + step[7])
+            both = trial.ok & ok
+            if cost(trial.res, both) <= cost(res, both):
                 D_CT, r, gain, offset = D_try, r + step[3:6], gain + step[6], offset + step[7]
-                res, J, ok = trial
+                res, ok, J = trial.res, trial.ok, trial.jacobian(views, r, gain)
                 lam = max(lam / 3.0, 1e-6)
                 break
             if small:  # even a step this small does not lower the cost: at the minimum

@@ -37,10 +37,13 @@ def test_the_analytic_jacobian_is_the_residuals_derivative(pipeline):
     D_CT = dcm(Q).T
     uu, vv, face = direct._pixels(pipeline.front, rig, D_CT, R35, 2)
     assert uu.size > 500
-    res, J, ok = direct._linearise(pair, pipeline.front, rig, D_CT, R35, 1.0, 0.0, uu, vv, face)
+    views = direct._Views(pair, pipeline.front, rig, uu, vv, face)
+    at = direct._Trial(views, D_CT, R35, 1.0, 0.0)
+    res, J, ok = at.res, at.jacobian(views, R35, 1.0), at.ok
+
     def residuals(step):
-        return direct._linearise(pair, pipeline.front, rig, Rotation.from_rotvec(step[:3]).as_matrix() @ D_CT,
-                                 R35 + step[3:], 1.0, 0.0, uu, vv, face)
+        trial = direct._Trial(views, Rotation.from_rotvec(step[:3]).as_matrix() @ D_CT, R35 + step[3:], 1.0, 0.0)
+        return trial.res, None, trial.ok
 
     for j, h in enumerate([1e-5] * 3 + [1e-4] * 3):
         step = np.zeros(6)
@@ -83,11 +86,11 @@ def test_a_35_m_refinement_takes_few_ray_casts(pipeline, monkeypatch):
     frame = Renderer(samples=3).render(R35, Q, SUN)
     off = (Rotation.from_rotvec(np.radians(1.5) * np.array([0.0, 0.6, 0.8])) * Rotation.from_quat(Q)).as_quat()
     calls = []
-    linearise = direct._linearise
-    monkeypatch.setattr(direct, "_linearise", lambda *a: calls.append(1) or linearise(*a))
+    first_faces = direct._first_faces
+    monkeypatch.setattr(direct, "_first_faces", lambda *a: calls.append(1) or first_faces(*a))
     out = direct.refine_direct(frame.left, frame.right, pipeline.front, pipeline.rig, off, R35)
     assert out.ok and _error_deg(out.q_TC, Q) < 0.8
-    assert len(calls) <= out.iterations + 4, (len(calls), out.iterations)
+    assert len(calls) - 1 <= out.iterations + 4, (len(calls), out.iterations)  # - 1: choosing the pixels
 
 
 def test_too_few_pixels_and_too_far_a_move_keep_the_start(pipeline):
