@@ -17,6 +17,7 @@ import contextlib
 import copy
 import io
 import json
+import sys
 import tempfile
 from dataclasses import dataclass, field, fields
 from importlib import resources
@@ -30,6 +31,7 @@ from rpo.fmus.locations import SHIPPED_FMU_DIR, fmu_dir as _fmu_dir
 from rpo.systems.errors import SystemStructureError
 from rpo.systems.master.options import RunOptions
 from rpo.systems.kernel_cache import mark_warm
+from rpo.systems.kernel_warmup import warm_cold_kernels
 from rpo.systems.outputs import claim
 from rpo.systems.structure import SystemStructure, vector_elements
 
@@ -257,7 +259,14 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
     if unknown:  # before any FMU is built
         raise SystemStructureError(f"unknown run option(s) {unknown} (known: {sorted(_RUN_OPTION_NAMES)})",
                                    "rpo.run")
-    structure = load_system(system, fmu_dir=fmu_dir)
+    from rpo.fmus.build import ensure_built
+
+    structure = load_system(system, fmu_dir=fmu_dir, build=False)
+    fmus = [c.fmu for c in structure.components]
+    # a build instantiates every block, which compiles its kernels: otherwise a cold cache is
+    # compiled on both cores first, as by `rpo run` (said only with progress)
+    if not ensure_built(fmus, _fmu_dir(fmu_dir)):
+        warm_cold_kernels(fmus, (lambda line: print(line, file=sys.stderr)) if options.get("progress") else None)
     _apply(structure, set or {})
     stop_time, savers = _replay_and_images(structure, stop_time, save_images)
     report = scenario_report(structure.name) if want_report else None

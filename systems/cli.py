@@ -199,24 +199,10 @@ def _cmd_export(args) -> int:
 
 # -- run -----------------------------------------------------------------------
 def _compile_cold_kernels(args, fmus: list) -> None:
-    """Say that numba compiles first (it is silent), and do it on both cores when two helpers have work."""
-    from rpo.systems.kernel_cache import cold_kernels, numba_cache_dir
-    from rpo.systems.kernel_warmup import helper_groups, warm_side_by_side
+    """Say that numba compiles first, and do it on both cores (rpo.systems.kernel_warmup)."""
+    from rpo.systems.kernel_warmup import warm_cold_kernels
 
-    if not cold_kernels(fmus):
-        return
-    groups = helper_groups(fmus)
-    _info(args, f"rpo: first run of this code here: numba compiles its kernels into {numba_cache_dir()}"
-                + (", on both cores (about 20 s" if groups else " (about 10-25 s more") +
-                ", once; `rpo build` does it ahead)")
-    if not groups:
-        return
-    t_warm = time.perf_counter()
-    failures = warm_side_by_side(groups)
-    for line in failures:
-        _info(args, f"rpo: {line}; the run compiles what is missing")
-    if not failures:
-        _info(args, f"rpo: kernels compiled in {time.perf_counter() - t_warm:.1f} s")
+    warm_cold_kernels(fmus, lambda line: _info(args, line))
 
 
 def _cmd_run(args) -> int:

@@ -26,9 +26,9 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Iterable
+from typing import Callable, Iterable
 
-__all__ = ["GROUPS", "helper_groups", "warm_side_by_side"]
+__all__ = ["GROUPS", "helper_groups", "warm_cold_kernels", "warm_side_by_side"]
 
 #: FMU file name -> the block this module warms for it
 BLOCKS = {"RpoCamera.fmu": "camera", "RpoDynamics.fmu": "dynamics", "RpoController.fmu": "controller"}
@@ -120,6 +120,39 @@ def warm_side_by_side(groups: list[list[str]], timeout: float = 900.0) -> list[s
             last = (err.strip().splitlines() or ["no message"])[-1]
             failures.append(f"compiling the {', '.join(blocks)} kernels failed (exit {proc.returncode}): {last}")
     return failures
+
+
+def warm_cold_kernels(fmus: Iterable[str | Path], say: Callable[[str], None] | None = None) -> None:
+    """Before a run: say that numba compiles first (it is silent), on both cores when two helpers have work.
+
+    What ``rpo run`` and :func:`rpo.run` do with a cold cache. Nothing when every
+    kernel of these FMUs is warm.
+
+    Parameters
+    ----------
+    fmus : iterable of str or Path
+        The system's FMU files.
+    say : callable, optional
+        Receives each information line (none: silent).
+    """
+    from rpo.systems.kernel_cache import cold_kernels, numba_cache_dir
+
+    fmus = list(fmus)
+    if not cold_kernels(fmus):
+        return
+    say = say or (lambda line: None)
+    groups = helper_groups(fmus)
+    say(f"rpo: first run of this code here: numba compiles its kernels into {numba_cache_dir()}"
+        + (", on both cores (about 15-20 s" if groups else " (about 10-25 s more")
+        + ", once; `rpo build` does it ahead)")
+    if not groups:
+        return
+    t_warm = time.perf_counter()
+    failures = warm_side_by_side(groups)
+    for line in failures:
+        say(f"rpo: {line}; the run compiles what is missing")
+    if not failures:
+        say(f"rpo: kernels compiled in {time.perf_counter() - t_warm:.1f} s")
 
 
 def main(argv: list[str]) -> int:

@@ -130,3 +130,18 @@ def test_the_helpers_know_every_fmu_with_kernels():
     # two tables name the FMUs with kernels: the markers' (kernel_cache) and the helpers' (kernel_warmup)
     assert set(kernel_warmup.BLOCKS) == set(kernel_cache.KERNELS)
     assert sorted(b for group in kernel_warmup.GROUPS for b in group) == sorted(kernel_warmup.BLOCKS.values())
+
+
+@pytest.mark.fmu
+def test_the_python_api_compiles_a_cold_cache_on_both_cores_as_the_command_does(markers, shipped, tmp_path,
+                                                                                 capsys, monkeypatch):
+    import rpo
+
+    shipped("proximity")
+    helpers = []
+    monkeypatch.setattr(kernel_warmup, "warm_side_by_side", lambda groups: helpers.append(groups) or [])
+    rpo.run("proximity", stop_time=0.2, report=False, progress=True)
+    assert helpers == [[["camera"], ["dynamics", "controller"]]]  # the camera beside the other two
+    assert "first run of this code here: numba compiles its kernels into" in capsys.readouterr().err
+    rpo.run("proximity", stop_time=0.2, report=False)  # the run marked them warm
+    assert len(helpers) == 1
