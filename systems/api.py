@@ -236,7 +236,9 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
         ``output_interval`` [s], ``record``, ``algorithm``, ``progress``,
         ``manipulators``; and ``report=False`` to skip the scenario report,
         ``fmu_dir`` to build and load the FMUs elsewhere, ``save_images=DIR``
-        to write every camera pair as a replay folder (``docs/images.md``).
+        to write every camera pair as a replay folder (``docs/images.md``), and
+        ``warm_kernels=False`` to let the run compile a cold kernel cache itself
+        (no helper processes: a campaign's workers already use every core).
 
     Returns
     -------
@@ -254,6 +256,7 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
     from rpo.systems.master.run import simulate_system
 
     want_report, fmu_dir = options.pop("report", True), options.pop("fmu_dir", None)
+    warm_kernels = options.pop("warm_kernels", True)
     save_images = options.pop("save_images", None)
     unknown = sorted(k for k in options if k not in _RUN_OPTION_NAMES)
     if unknown:  # before any FMU is built
@@ -265,7 +268,7 @@ def run(system: str | Path | SystemStructure, stop_time: float | None = None,
     fmus = [c.fmu for c in structure.components]
     # a build instantiates every block, which compiles its kernels: otherwise a cold cache is
     # compiled on both cores first, as by `rpo run` (said only with progress)
-    if not ensure_built(fmus, _fmu_dir(fmu_dir)):
+    if not ensure_built(fmus, _fmu_dir(fmu_dir)) and warm_kernels:
         warm_cold_kernels(fmus, (lambda line: print(line, file=sys.stderr)) if options.get("progress") else None)
     _apply(structure, set or {})
     stop_time, savers = _replay_and_images(structure, stop_time, save_images)

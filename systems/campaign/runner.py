@@ -125,6 +125,7 @@ def run_case(case: Mapping[str, Any]) -> dict[str, Any]:
         result = rpo.run(structure, stop_time=campaign.stop_time, set=settings,
                          out=out if keep != "summary" else None, observers=[readback],
                          report=campaign.report or keep == "all", output_interval=campaign.output_interval,
+                         warm_kernels=False,  # the workers use every core already: no compile helpers
                          record=None if keep != "summary" or campaign.report else recorded_columns(campaign.metrics))
     except RpoError as exc:
         row.update(_read_back(readback, values), reason=_one_line(str(exc)), wall_time=time.perf_counter() - t0)

@@ -145,3 +145,7 @@ def test_the_python_api_compiles_a_cold_cache_on_both_cores_as_the_command_does(
     assert "first run of this code here: numba compiles its kernels into" in capsys.readouterr().err
     rpo.run("proximity", stop_time=0.2, report=False)  # the run marked them warm
     assert len(helpers) == 1
+    helpers.clear()
+    monkeypatch.setattr(kernel_cache, "cold_kernels", lambda fmus: list(fmus))  # cold again
+    rpo.run("proximity", stop_time=0.2, report=False, warm_kernels=False)  # what campaign workers do
+    assert helpers == []
