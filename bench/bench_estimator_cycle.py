@@ -11,7 +11,7 @@ core switched off and on (OpenCV's threads, ICP's threaded neighbour queries),
 and the filter predict and the tracking cycle against issue 13's budgets
 (0.05 ms, 30 ms) as ratios.
 
-At ``--range`` beyond the estimator's ``direct_range`` (25 m) the ICP stage includes the direct
+At ``--range`` beyond the estimator's ``direct_range`` (21 m) the ICP stage includes the direct
 model-based stereo; the cycle is then also timed without it (``direct_range`` out of reach), and
 compared with issue 11's 50 ms at any range.
 

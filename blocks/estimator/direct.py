@@ -46,8 +46,8 @@ __all__ = ["DirectConfig", "DirectResult", "refine_direct"]
 @dataclass(frozen=True)
 class DirectConfig:
     """Parameters of :func:`refine_direct`: smoothing [px], edge margin [px], Cauchy constant,
-    iteration limit, least pixels, the largest move from the start [deg], [m], and the step
-    below which it has converged [rad], [m]."""
+    iteration limit, least pixels, the largest move from the start [deg], [m], the step
+    below which it has converged [rad], [m], and the most pixels used."""
 
     sigma: float = 1.0
     edge_px: int = 2
@@ -60,6 +60,9 @@ class DirectConfig:
     # this small changes nothing a user sees; each trial re-casts every pixel's ray
     step_tol_rad: float = 1e-4
     step_tol_m: float = 1e-4
+    # a nearer target shows more pixels than the fit needs (their errors are correlated): every
+    # k-th in raster order, at most this many (18.7 m: half of 25 000 gave the same fits, 2x faster)
+    max_pixels: int = 12000
 
 
 @dataclass(frozen=True)
@@ -214,6 +217,9 @@ def refine_direct(left: np.ndarray, right: np.ndarray, model: FrontSurfaceModel,
     if u.size < config.min_pixels:
         return DirectResult(False, f"{u.size} pixels show one face (fewer than {config.min_pixels})", q0.copy(),
                             r0.copy(), int(u.size))
+    if u.size > config.max_pixels:
+        k = -(-u.size // config.max_pixels)
+        u, v, face0 = u[::k], v[::k], face0[::k]
     views = _Views(_Pair(left, right, config.sigma, int(v.min()), int(v.max()) + 1), model, rig, u, v, face0)
     D_CT, r, gain, offset = D0, r0.copy(), 1.0, 0.0
     now = _Trial(views, D_CT, r, gain, offset)

@@ -115,7 +115,7 @@ SPEC = BlockSpec(
         Param("stereo_window_far", "px", 1, 13, "SAD window when the predicted nearest depth is beyond 20 m (with "
               "stereo_num_disparities 0; docs/blocks/vision.md); 0: stereo_window at every range", kind="integer",
               lower=0, upper=51),
-        Param("direct_range", "m", 1, 25.0, "beyond this range of the ICP fit its pose is refined by direct "
+        Param("direct_range", "m", 1, 21.0, "beyond this range of the ICP fit its pose is refined by direct "
               "alignment of the pair through the model (blocks/estimator/direct.py); 0: never", lower=0.0),
         Param("stereo_num_disparities", "px", 1, 0, "disparity search range, multiple of 16; 0: sized per image "
               "from the predicted range (5-50 m)", kind="integer", lower=0),

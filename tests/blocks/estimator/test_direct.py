@@ -93,6 +93,17 @@ def test_a_35_m_refinement_takes_few_ray_casts(pipeline, monkeypatch):
     assert len(calls) - 1 <= out.iterations + 4, (len(calls), out.iterations)  # - 1: choosing the pixels
 
 
+def test_a_near_target_uses_at_most_max_pixels_spread_over_its_faces(pipeline):
+    r = np.array([0.0, -18.7, 0.0])
+    frame = Renderer().render(r, Q, SUN)
+    off = (Rotation.from_rotvec(np.radians(1.0) * np.array([0.6, 0.8, 0.0])) * Rotation.from_quat(Q)).as_quat()
+    every = direct._pixels(pipeline.front, pipeline.rig, dcm(off).T, r, 2)[0].size
+    assert every > 2 * direct.DirectConfig().max_pixels  # the default cap applies at 18.7 m
+    out = direct.refine_direct(frame.left, frame.right, pipeline.front, pipeline.rig, off, r)
+    assert out.ok and out.n_pixels <= direct.DirectConfig().max_pixels
+    assert _error_deg(out.q_TC, Q) < 0.3  # 1 deg off, refined on a third of the pixels
+
+
 def test_too_few_pixels_and_too_far_a_move_keep_the_start(pipeline):
     frame = Renderer(samples=3).render(R35, Q, SUN)
     far = np.array([0.0, -500.0, 0.0])  # a few pixels at most
@@ -105,7 +116,7 @@ def test_too_few_pixels_and_too_far_a_move_keep_the_start(pipeline):
 
 
 def test_the_pipeline_refines_only_beyond_direct_range(pipeline):
-    assert pipeline.direct_range == 25.0  # the default
+    assert pipeline.direct_range == 21.0  # the default: beyond the main job's 17-20.6 m
     plain_pipeline = VisionEstimatorBlock({"r_CT_C0": list(R35), "q_TC0": [0.0, 0.0, 0.0, 1.0],
                                            "direct_range": 0.0}).pipeline
     far = Renderer(samples=3).render(R35, Q, SUN)
