@@ -339,8 +339,17 @@ class Fusion:
         return None
 
     def _running_rates(self) -> tuple:
-        """(v_TC_H, P_vv, omega_IT_T, P_ww) of the running filters, to keep across a re-initialisation."""
-        return self.pos.x[3:].copy(), self.pos.P[3:, 3:].copy(), self.att.omega_IT_T.copy(), self.att.P[3:, 3:].copy()
+        """(v_TC_H, P_vv, omega_IT_T, P_ww) of the running filters, to keep across a re-initialisation.
+
+        The velocity's variance is raised to at least the initial ``sigma_v0**2`` per axis. A track
+        is lost or re-initialised because its predictions stopped matching the images, and a wrong
+        velocity is one way: a pose jump fused as a tracking update reads as velocity (0.13 m/s in
+        an envelope run at 9.8 m). Kept with its converged variance, it moved every prediction
+        0.65 m in 5 s, so every image was gated out and each re-acquisition lost the track again.
+        """
+        P_vv = self.pos.P[3:, 3:].copy()
+        P_vv[np.diag_indices(3)] = np.maximum(np.diag(P_vv), self.cfg.sigma_v0**2)  # + a diagonal: still PSD
+        return self.pos.x[3:].copy(), P_vv, self.att.omega_IT_T.copy(), self.att.P[3:, 3:].copy()
 
     def _initialize(self, m: ImageMeasurement, D_CH: np.ndarray, q_TI: np.ndarray, rates: tuple | None = None) -> None:
         c = self.cfg

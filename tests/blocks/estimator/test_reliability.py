@@ -269,3 +269,22 @@ def test_reinitialisation_after_rejections_keeps_the_running_rate():
     np.testing.assert_allclose(f.att.omega_IT_T, euler, rtol=0, atol=1e-6)
     assert np.linalg.norm(f.pos.x[3:] - v_before) < 1e-3
     assert f.fix is not None and f.fix[0] == 3.0  # the next image still checks the rate
+
+
+def test_a_reinitialisation_lets_the_next_images_correct_a_wrong_velocity():
+    """An envelope run at 9.8 m: a converged 0.13 m/s velocity error, kept over every re-acquisition with
+    its converged variance, moved each prediction 0.65 m in 5 s; every image was gated out and each
+    re-acquisition lost the track again. The kept velocity now has at least its initial variance."""
+    f = _fusion()
+    f.fuse(_meas(0.0))
+    f.pos.x[3:] = [0.13, 0.0, 0.0]  # wrong: the target is at rest in {H}
+    f.pos.P[3:, 3:] = 1e-8 * np.eye(3)  # and confident
+    for k in range(1, 4):  # three images at rest, each farther from the drifting prediction: re-initialised
+        f.advance(5.0 * (k - 1), 5.0)
+        verdict = f.fuse(_meas(5.0 * k))
+    assert "re-initialised" in verdict.reason
+    assert np.all(np.diag(f.pos.P[3:, 3:]) >= 0.05**2 - 1e-15)  # sigma_v0 of the config
+    f.advance(15.0, 5.0)
+    verdict = f.fuse(_meas(20.0))  # 0.65 m from the prediction: within the widened gate, fused
+    assert verdict.reliable and not verdict.initialised
+    assert np.linalg.norm(f.pos.x[3:]) < 0.065  # the image corrected half the velocity error at once
