@@ -110,13 +110,6 @@ class _Pair:
         return (1.0 - f) * R[flat] + f * R[flat + 1], (1.0 - f) * G[flat] + f * G[flat + 1]
 
 
-def _left_rays(rig, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The left camera's centre and its rays through pixels ``(u, v)`` in {C}, unit depth along z_K."""
-    D_KC = np.asarray(rig.D_KC, float)
-    k_K = np.stack(((u - rig.cx) / rig.fx, (v - rig.cy) / rig.fy, np.ones(u.shape)), axis=-1).reshape(-1, 3)
-    return D_KC.T @ rig.left_centre_K, k_K @ D_KC  # D_KC maps {C} to {K}: k_C = D_KC^T k_K
-
-
 def _first_faces(model: FrontSurfaceModel, D_CT: np.ndarray, r: np.ndarray, o_C: np.ndarray,
                  k_C: np.ndarray) -> np.ndarray:
     """The first face each ray meets with the target at pose ``(D_CT, r)`` (-1: none)."""
@@ -132,7 +125,7 @@ def _pixels(model: FrontSurfaceModel, rig, D_CT: np.ndarray, r: np.ndarray, edge
         return np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros(0, np.intp)
     u0, v0, u1, v1 = roi
     vv, uu = np.mgrid[v0:v1, u0:u1]
-    face = _first_faces(model, D_CT, r, *_left_rays(rig, uu, vv)).reshape(uu.shape)
+    face = _first_faces(model, D_CT, r, *rig.left_rays_C(uu, vv)).reshape(uu.shape)
     f = face.astype(np.float32)  # face indices < 2^24 are exact in float32
     kernel = np.ones((2 * edge + 1, 2 * edge + 1), np.uint8)
     lo = cv2.erode(f, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=-1.0)
@@ -148,7 +141,7 @@ class _Views:
                  face0: np.ndarray):
         self.pair, self.model, self.u, self.v, self.face0 = pair, model, u, v, face0
         self.fxb = float(rig.fx) * float(rig.baseline)
-        self.o_C, self.k_C = _left_rays(rig, u, v)
+        self.o_C, self.k_C = rig.left_rays_C(u, v)
         # a pose moves each face's plane once: the planes are worked per face, then gathered
         self.faces, self.face_of = np.unique(face0, return_inverse=True)
         self.n_T, self.p_T = model.face_normals_T[self.faces], model.face_points_T[self.faces]

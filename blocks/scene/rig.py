@@ -151,6 +151,26 @@ class StereoRig:
         points_K = np.asarray(points_L, dtype=float) + self.left_centre_K
         return points_K @ D_KC  # row-vector form of D_KC.T @ p_K
 
+    def left_rays_C(self, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The left camera's rays through pixels ``(u, v)``, in {C}.
+
+        Parameters
+        ----------
+        u, v : ndarray
+            Left-image column and row [px], any same shape.
+
+        Returns
+        -------
+        o_C : (3,) ndarray
+            The left optical centre in {C} [m].
+        k_C : (n, 3) ndarray
+            One direction per pixel, in {C}, scaled to unit depth along z_K: the
+            ray's point at depth ``z`` is ``o_C + z k_C``.
+        """
+        k_K = np.stack(((np.asarray(u, float) - self.cx) / self.fx, (np.asarray(v, float) - self.cy) / self.fy,
+                        np.ones(np.shape(u))), axis=-1).reshape(-1, 3)
+        return D_KC.T @ self.left_centre_K, k_K @ D_KC  # row-vector form of D_KC.T @ k_K (D_KC: {C} -> {K})
+
     def reproject(self, u: np.ndarray, v: np.ndarray, disparity: np.ndarray) -> np.ndarray:
         """Left-image pixels with disparity -> points in {C}.
 

@@ -111,3 +111,17 @@ def test_project_matches_pinhole_formula_for_random_points():
     np.testing.assert_allclose(depth, z)
     np.testing.assert_allclose(uv_l, np.column_stack([f * (x + 0.15) / z + 511.5, f * y / z + 383.5]), rtol=1e-12)
     np.testing.assert_allclose(uv_r, np.column_stack([f * (x - 0.15) / z + 511.5, f * y / z + 383.5]), rtol=1e-12)
+
+
+def test_left_rays_pass_through_their_pixels_at_every_depth():
+    rig = StereoRig()
+    rng = np.random.default_rng(4)
+    u, v = rng.uniform(0, rig.width, 50), rng.uniform(0, rig.height, 50)
+    o_C, k_C = rig.left_rays_C(u, v)
+    np.testing.assert_allclose(o_C, rig.left_camera_to_C(np.zeros(3)), atol=1e-15)  # the left optical centre
+    for z in (2.0, 18.0, 50.0):
+        p = o_C + z * k_C
+        uv_left, _, depth = rig.project(p)
+        np.testing.assert_allclose(uv_left, np.column_stack([u, v]), atol=1e-9)
+        np.testing.assert_allclose(depth, z, rtol=1e-12)  # unit depth along z_K, not unit length
+        np.testing.assert_allclose(p, rig.reproject(u, v, np.full(u.size, rig.disparity(z))), atol=1e-9)
