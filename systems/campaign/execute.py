@@ -160,13 +160,21 @@ def _dispatch(client, todo: list[dict], campaign: Campaign, fmu_dir: Path, remot
     futures = {client.submit(run_task, case, campaign.timeout, fmus, key=f"{campaign.name}-run-{case['index']}",
                              pure=False): case for case in todo}
     try:
-        for future in as_completed(futures):
+        done = as_completed(futures)
+        for future in done:
+            if future.status in ("lost", "pending"):
+                # "lost": the run had finished on a worker that died before its row was fetched (CI saw
+                # it once as "worker lost: NoneType: None"); the scheduler runs it again: wait once more
+                done.add(future)
+                continue
             case = futures.pop(future)
             if future.status == "finished":
                 on_row(future.result())
-            else:  # the task itself failed: e.g. its worker died on every retry (KilledWorker)
+            elif future.status == "error":  # the task itself failed: e.g. its worker died on every retry
                 exc = future.exception()
                 on_row(blank_row(case, campaign, "failed", f"worker lost: {type(exc).__name__}: {exc}"))
+            else:  # cancelled from outside (the scheduler shut down)
+                on_row(blank_row(case, campaign, "failed", f"worker lost: the run was {future.status}"))
     except BaseException:
         client.cancel(list(futures))  # Ctrl-C: stop what is running; finished rows are on disk
         raise

@@ -79,15 +79,19 @@ def test_resume_runs_only_the_missing_runs(two_workers, tmp_path):
 def test_a_worker_killed_mid_run_loses_only_that_run(tmp_path):
     from distributed import Client, LocalCluster
 
-    slow = tmp_path / "slow.toml"  # ~0.3 s a run, so that a kill finds a run in progress
-    slow.write_text(TINY.read_text().replace("stop_time = 10.0", "stop_time = 60.0"))
+    slow = tmp_path / "slow.toml"  # ~1 s a run, so that a kill finds a run in progress
+    slow.write_text(TINY.read_text().replace("stop_time = 10.0", "stop_time = 200.0"))
     out, killed = tmp_path / "slow", []
 
     def kill_one(client):
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and not list((out / "parts").glob("run-*.parquet")):
             time.sleep(0.05)
-        worker, keys = next((w, k) for w, k in client.processing().items() if k)
+        busy = None
+        while busy is None and time.monotonic() < deadline:  # a worker holding a run right now
+            busy = next(((w, k) for w, k in client.processing().items() if k), None)
+            time.sleep(0.01)
+        worker, keys = busy
         pid = client.run(os.getpid, workers=[worker])[worker]
         running = [int(str(k).rsplit("-", 1)[1]) for k in keys]
         os.kill(pid, signal.SIGKILL)
@@ -121,3 +125,55 @@ def test_rerun_repeats_a_case_here_and_prints_its_rpo_run_line(two_workers, caps
     assert {k: again[k] for k in row if k not in VOLATILE} == {k: v for k, v in row.items() if k not in VOLATILE}
     # the line itself repeats the run: the drawn start position is what rpo run would set
     assert f"dynamics.r_TC_H0={row['dynamics.r_TC_H0[1]']!r},{row['dynamics.r_TC_H0[2]']!r}," in row["command"]
+
+
+def test_a_run_whose_result_was_lost_with_its_worker_is_waited_for_again(monkeypatch):
+    """A run that finished on a worker killed before its row was fetched is yielded by ``as_completed``
+    but reads "lost" (CI once recorded it as "worker lost: NoneType: None"); the scheduler runs it again."""
+    import distributed
+
+    from rpo.systems.campaign import execute
+
+    class FakeFuture:
+        def __init__(self, statuses, result):
+            self.statuses, self._result = list(statuses), result
+
+        @property
+        def status(self):
+            return self.statuses[0]
+
+        def result(self):
+            return self._result
+
+        def exception(self):
+            return RuntimeError("died on every retry")
+
+    class FakeCompleted:  # yields each future in turn; a re-added one comes back with its next status
+        def __init__(self, futures):
+            self.queue = list(futures)
+
+        def __iter__(self):
+            while self.queue:
+                yield self.queue.pop(0)
+
+        def add(self, future):
+            future.statuses.pop(0)
+            self.queue.append(future)
+
+    lost_then_done = FakeFuture(["lost", "pending", "finished"], {"index": 0, "status": "ok"})
+    failed = FakeFuture(["error"], None)
+    submitted = iter([lost_then_done, failed])
+
+    class FakeClient:
+        def submit(self, *args, **kwargs):
+            return next(submitted)
+
+    monkeypatch.setattr(distributed, "as_completed", FakeCompleted)
+    monkeypatch.setattr(execute, "blank_row", lambda case, campaign, status, reason: {"index": case["index"],
+                                                                                       "status": status,
+                                                                                       "reason": reason})
+    rows = []
+    campaign = type("C", (), {"timeout": 10.0, "name": "c"})()
+    execute._dispatch(FakeClient(), [{"index": 0}, {"index": 1}], campaign, Path("."), False, rows.append)
+    assert rows == [{"index": 1, "status": "failed", "reason": "worker lost: RuntimeError: died on every retry"},
+                    {"index": 0, "status": "ok"}]
